@@ -1,0 +1,31 @@
+"""slosh_core: nonlinear dynamics of a liquid-filled tank on a spring–damper mass (liquid–spacecraft system).
+
+Pipeline: parameters → modes → coefficients → equations → integrators → analyses. Nothing here imports
+Panel, HoloViews or Bokeh.
+"""
+
+from .equations import Model, ModelError, build_model, energy, mass_matrix
+from .integrate import IntegrationError, SimulationResult, simulate
+from .linear import LinearFrequencies, linear_frequencies
+from .params import DEFAULT_MODES, PRESETS, SystemParams, preset
+
+MODEL_VERSION = "1"
+"""Changes whenever the numerics change, so that cached results of an older model are not reused."""
+
+__all__ = [
+    "DEFAULT_MODES",
+    "MODEL_VERSION",
+    "PRESETS",
+    "IntegrationError",
+    "LinearFrequencies",
+    "Model",
+    "ModelError",
+    "SimulationResult",
+    "SystemParams",
+    "build_model",
+    "energy",
+    "linear_frequencies",
+    "mass_matrix",
+    "preset",
+    "simulate",
+]

@@ -1,0 +1,52 @@
+"""Miles ring-baffle damping (paper Eq. 18, MODEL.md §5) and the wave-amplitude estimator it needs.
+
+Two documented forms, both with ``α = 1 - (1 - w/a)²`` (blocked-area fraction), ring depth ``D`` below
+the mean free surface and wall-wave amplitude ``η_max``:
+
+- ``'paper'``: logarithmic decrement ``δ = 6√(2π) α^{3/2} exp(-4.6 D/a) √(η_max/d)``, damping ratio
+  ``ζ_b = δ/(2π)`` added to every sloshing mode;
+- ``'handbook'``: damping ratio ``ζ_b = 2.83 α^{3/2} exp(-4.6 D/a) √(η_max/a)``.
+
+Both are written here as ``ζ_b = gain · √(η_max/d)`` with ``η_max`` in units of ``d``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .params import SystemParams
+
+
+def miles_gain(params: SystemParams) -> float:
+    """Return ``gain`` with ``ζ_b = gain · √(η_max/d)``; 0 when the baffle is off."""
+    if not params.baffle:
+        return 0.0
+    a = params.a
+    alpha = 1.0 - (1.0 - params.baffle_w / a) ** 2
+    depth = math.exp(-4.6 * params.baffle_D / a)
+    if params.baffle_formula == "paper":
+        return 6.0 * math.sqrt(2 * math.pi) * alpha**1.5 * depth / (2 * math.pi)
+    # handbook: √(η/a) = √(η/d) · √(d/a) = √(η/d) · √2
+    return 2.83 * alpha**1.5 * depth * math.sqrt(2.0)
+
+
+def log_decrement(params: SystemParams, eta_max: float) -> float:
+    """Return the logarithmic decrement ``δ = 2π ζ_b`` for wall amplitude ``eta_max`` (units of d)."""
+    return 2 * math.pi * miles_gain(params) * math.sqrt(max(eta_max, 0.0))
+
+
+def primary_envelope(q1, q2, v1, v2, omega: float):
+    """Return ``√λ_max(P)``, ``P_ij = q_i q_j + q̇_i q̇_j / ω²`` (i, j ∈ {1, 2}): the primary wave's amplitude.
+
+    Exact for any single-harmonic planar, swirling or elliptic primary wave at frequency ``ω``; works
+    elementwise on arrays.
+    """
+    w2 = 1.0 / omega**2
+    p11 = q1 * q1 + v1 * v1 * w2
+    p22 = q2 * q2 + v2 * v2 * w2
+    p12 = q1 * q2 + v1 * v2 * w2
+    half_tr = 0.5 * (p11 + p22)
+    disc = np.sqrt(np.maximum(0.25 * (p11 - p22) ** 2 + p12 * p12, 0.0))
+    return np.sqrt(np.maximum(half_tr + disc, 0.0))

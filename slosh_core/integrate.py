@@ -1,0 +1,234 @@
+"""``simulate()``: time histories of the coupled system by fixed-step RK4 (the paper's) or adaptive DOP853.
+
+Time is nondimensional (``t √(k/M)``), coordinates in units of d. The state is ``y = (P, Ṗ)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .equations import Model, ModelError, acceleration, build_model, check_state, mass_matrix, wall_height
+from .params import SystemParams
+
+METHODS = ("rk4", "dop853")
+
+AMPLITUDE_BOUND = 2.0
+"""Largest allowed ``|P_i|`` (units of d): a coordinate of two tank diameters is far past any weakly
+nonlinear model's validity, so it is reported as a diverging response instead of integrated on."""
+
+
+class IntegrationError(ModelError):
+    """Integration stopped: ``t`` is when, ``cause`` why, ``partial`` the history up to then."""
+
+    def __init__(self, message: str, t: float, cause: str, partial: SimulationResult | None = None):
+        super().__init__(message)
+        self.t = t
+        self.cause = cause
+        self.partial = partial
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A time history: ``t`` (n,), ``P`` and ``V = Ṗ`` (n, ndof) in the order of ``dof_names``; ``eta`` the
+    wave height at (a, 0); ``params`` and the solver settings that made it."""
+
+    params: SystemParams
+    dof_names: tuple[str, ...]
+    t: np.ndarray
+    P: np.ndarray
+    V: np.ndarray
+    eta: np.ndarray
+    method: str
+    dt: float
+    info: dict = field(default_factory=dict)
+
+    def coordinate(self, name: str) -> np.ndarray:
+        """Return the history of coordinate ``name`` (``'X'``, ``'q2'`` …)."""
+        return self.P[:, self.dof_names.index(name)]
+
+    def velocity(self, name: str) -> np.ndarray:
+        """Return the history of the velocity of coordinate ``name``."""
+        return self.V[:, self.dof_names.index(name)]
+
+    @property
+    def final_state(self) -> np.ndarray:
+        """Return ``y = (P, Ṗ)`` at the last time."""
+        return np.concatenate([self.P[-1], self.V[-1]])
+
+    def tail_max(self, fraction: float = 0.1) -> dict[str, float]:
+        """Return max |·| of every coordinate and of ``eta`` over the last ``fraction`` of the time span."""
+        if not 0 < fraction <= 1:
+            raise ValueError(f"fraction = {fraction!r} is not allowed: it must be in (0, 1]")
+        t0 = self.t[-1] - fraction * (self.t[-1] - self.t[0])
+        sel = self.t >= t0
+        out = {name: float(np.max(np.abs(self.P[sel, i]))) for i, name in enumerate(self.dof_names)}
+        out["eta"] = float(np.max(np.abs(self.eta[sel])))
+        return out
+
+
+def initial_state(model: Model, initial=None) -> np.ndarray:
+    """Return ``y0`` from ``initial``: None (rest), a dict ``{'q2': 0.01, 'dq2': …}`` or an array of 2·ndof."""
+    n = model.ndof
+    y0 = np.zeros(2 * n)
+    if initial is None:
+        return y0
+    if isinstance(initial, dict):
+        for key, value in initial.items():
+            name, offset = (key[1:], n) if key.startswith("d") and key[1:] in model.dof_names else (key, 0)
+            if not np.isfinite(value):
+                raise ValueError(f"initial condition {key} = {value!r} is not finite")
+            y0[model.index(name) + offset] = float(value)
+        return y0
+    y0 = np.asarray(initial, dtype=float)
+    if y0.shape != (2 * n,):
+        raise ValueError(f"initial state has shape {y0.shape}; this model needs ({2 * n},) = (P, Ṗ) for {model.dof_names}")
+    if not np.all(np.isfinite(y0)):
+        raise ValueError("initial state is not finite")
+    return y0.copy()
+
+
+def _validate_times(t_end: float, dt: float, t_start: float) -> None:
+    for name, value in (("t_end", t_end), ("dt", dt), ("t_start", t_start)):
+        if not np.isfinite(value):
+            raise ValueError(f"{name} = {value!r} is not finite")
+    if not t_end > t_start:
+        raise ValueError(f"t_end = {t_end!r} must be greater than t_start = {t_start!r}")
+    if not 0 < dt <= (t_end - t_start):
+        raise ValueError(f"dt = {dt!r} is not allowed: it must be in (0, t_end - t_start]")
+
+
+def _guard(model: Model, y: np.ndarray, t: float, bound: float) -> None:
+    n = model.ndof
+    check_state(model, y[:n], y[n:], t)
+    big = np.max(np.abs(y[:n]))
+    if big > bound:
+        name = model.dof_names[int(np.argmax(np.abs(y[:n])))]
+        raise ModelError(
+            f"the response diverged at t = {t:.6g}: |{name}| = {big:.3g} d exceeds the bound {bound:g} d"
+        )
+
+
+def _rhs(model: Model):
+    n = model.ndof
+
+    def f(t, y):
+        return np.concatenate([y[n:], acceleration(model, y[:n], y[n:], t)])
+
+    return f
+
+
+def _rk4(model, y0, t_start, t_end, dt, record_every, bound):
+    f = _rhs(model)
+    n_steps = int(round((t_end - t_start) / dt))
+    ts, ys = [t_start], [y0]
+    y = y0.copy()
+    t = t_start
+    for step in range(1, n_steps + 1):
+        k1 = f(t, y)
+        k2 = f(t + dt / 2, y + dt / 2 * k1)
+        k3 = f(t + dt / 2, y + dt / 2 * k2)
+        k4 = f(t + dt, y + dt * k3)
+        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        t = t_start + step * dt
+        try:
+            _guard(model, y, t, bound)
+        except ModelError as exc:
+            return np.array(ts), np.array(ys), (t, str(exc))
+        if step % record_every == 0 or step == n_steps:
+            ts.append(t)
+            ys.append(y)
+    return np.array(ts), np.array(ys), None
+
+
+def _explain_step_failure(model: Model, t: float, y: np.ndarray, message: str) -> str:
+    """Say why an adaptive step collapsed: usually a mass matrix on the verge of losing definiteness."""
+    n = model.ndof
+    smallest = np.linalg.eigvalsh(mass_matrix(model, y[:n]))[0]
+    reference = np.linalg.eigvalsh(model.M0)[0]
+    if smallest < 1e-2 * reference:
+        return (
+            f"the mass matrix M(P) stopped being positive definite near t = {t:.6g} (smallest eigenvalue "
+            f"{smallest:.3g}, {reference:.3g} at rest): the amplitude is beyond the {model.params.truncation!r} "
+            f"expansion's validity"
+        )
+    return f"DOP853 failed at t = {t:.6g}: {message}"
+
+
+def _dop853(model, y0, t_start, t_end, dt, record_every, bound, rtol, atol):
+    f = _rhs(model)
+    n_out = int(round((t_end - t_start) / (dt * record_every)))
+    t_eval = np.linspace(t_start, t_end, n_out + 1)
+    failure = {}
+    last = {}
+
+    def guarded(t, y):
+        last["t"], last["y"] = t, y
+        try:
+            _guard(model, y, t, bound)
+            return f(t, y)
+        except ModelError as exc:
+            failure.setdefault("at", (t, str(exc)))
+            return np.zeros_like(y)
+
+    def stop(t, y):
+        return -1.0 if failure else 1.0
+
+    stop.terminal = True
+    sol = solve_ivp(guarded, (t_start, t_end), y0, method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol, events=stop)
+    ts, ys = sol.t, sol.y.T
+    if failure:
+        t_fail = failure["at"][0]
+        keep = ts < t_fail
+        return ts[keep], ys[keep], failure["at"]
+    if sol.status < 0:
+        return ts, ys, (last["t"], _explain_step_failure(model, last["t"], last["y"], sol.message))
+    return ts, ys, None
+
+
+def simulate(
+    params: SystemParams,
+    t_end: float = 200.0,
+    dt: float = 0.1,
+    initial=None,
+    method: str = "rk4",
+    t_start: float = 0.0,
+    record_every: int = 1,
+    rtol: float = 1e-9,
+    atol: float = 1e-12,
+    amplitude_bound: float = AMPLITUDE_BOUND,
+    raise_on_error: bool = True,
+) -> SimulationResult:
+    """Return the :class:`SimulationResult` of ``params`` from ``t_start`` to ``t_end`` (nondimensional).
+
+    ``method='rk4'``: classical fixed-step Runge–Kutta with step ``dt`` (the paper's scheme);
+    ``'dop853'``: scipy's adaptive 8th-order scheme (``rtol``, ``atol``), sampled every ``dt``.
+    ``initial``: None (rest), a dict of coordinates/velocities (``{'q2': 0.01, 'q5': 0.001, 'dX': 0}``)
+    or a state array ``(P, Ṗ)``. The excitation phase is ``ν_x t``, so a run continued from ``t_start``
+    keeps it continuous. A sample is kept every ``record_every`` steps. If the state stops being finite,
+    ``M(P)`` stops being positive definite, or a coordinate exceeds ``amplitude_bound`` (units of d),
+    :class:`IntegrationError` is raised naming the time and cause (its ``partial`` holds the history so
+    far); with ``raise_on_error=False`` the partial result is returned with ``info['error']`` set.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method = {method!r} is not allowed: use one of {METHODS}")
+    _validate_times(t_end, dt, t_start)
+    if int(record_every) < 1:
+        raise ValueError(f"record_every = {record_every!r} must be a positive integer")
+    model = build_model(params)
+    y0 = initial_state(model, initial)
+    if method == "rk4":
+        if abs((t_end - t_start) / dt - round((t_end - t_start) / dt)) > 1e-9 * (t_end - t_start) / dt:
+            raise ValueError(f"dt = {dt!r} does not divide t_end - t_start = {t_end - t_start!r} into whole steps")
+        ts, ys, failure = _rk4(model, y0, t_start, t_end, dt, int(record_every), amplitude_bound)
+    else:
+        ts, ys, failure = _dop853(model, y0, t_start, t_end, dt, int(record_every), amplitude_bound, rtol, atol)
+    n = model.ndof
+    P, V = ys[:, :n], ys[:, n:]
+    info = {} if failure is None else {"error": failure[1], "t_error": failure[0]}
+    result = SimulationResult(params, model.dof_names, ts, P, V, wall_height(model, P), method, dt, info)
+    if failure is not None and raise_on_error:
+        raise IntegrationError(failure[1], failure[0], failure[1], result)
+    return result

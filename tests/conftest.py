@@ -1,0 +1,20 @@
+"""Shared fixtures: small, fast parameter variants of the paper's systems."""
+
+import pytest
+
+from slosh_core import preset
+
+
+@pytest.fixture
+def system_a():
+    return preset("A")
+
+
+@pytest.fixture
+def system_b():
+    return preset("B")
+
+
+def conservative(params):
+    """Return ``params`` without damping and excitation (energy must be conserved)."""
+    return params.replace(zeta=(0.0,) * len(params.zeta), zeta_x=0.0, zeta_y=0.0, E_ex=0.0, E_ey=0.0, baffle=False)

@@ -1,0 +1,102 @@
+import numpy as np
+import pytest
+
+from slosh_core import preset
+from slosh_core.coefficients import (
+    classical_sloshing_mass_ratio,
+    coefficients,
+    geometric_integrals,
+    truncation_masks,
+)
+from slosh_core.modes import sampled_modes, wave_number
+from slosh_core.params import DEFAULT_MODES
+
+
+def test_quadrature_converged():
+    coarse = geometric_integrals(0.6, DEFAULT_MODES, (48, 40))
+    fine = geometric_integrals(0.6, DEFAULT_MODES, (72, 56))
+    for name in ("M0", "M1", "M2", "quartic_grad", "grad_gram", "moment_x"):
+        a, b = getattr(coarse, name), getattr(fine, name)
+        assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(b))), name
+
+
+def test_sloshing_mass_equals_classical_formula():
+    """MODEL.md §8.2: (ρc)²/𝕄⁰_11 = m_L · 2 tanh(k1 h)/(k1 h ((k1 a)² − 1))."""
+    for name in ("A", "A-h/a=2", "B"):
+        p = preset(name)
+        c = coefficients(p)
+        m1 = c.coupling_x[0] ** 2 / c.M0[0, 0]
+        assert m1 == pytest.approx(p.mu * classical_sloshing_mass_ratio(p.h_over_a), rel=1e-12)
+
+
+def test_linear_sloshing_frequencies_follow_dispersion_relation():
+    p = preset("A")
+    c = coefficients(p)
+    k = np.array([wave_number(m) for m in p.modes])
+    omega2 = c.g * k * np.tanh(k * p.h / p.d) * (1 + (k * 0.5) ** 2 / p.B0)
+    np.testing.assert_allclose(c.nu, np.sqrt(omega2), rtol=1e-12)
+    assert c.nu[0] == pytest.approx(p.nu1, rel=1e-14)
+
+
+def _mass_by_direct_inversion(p, q):
+    """𝕄(q) = ρ Gᵀ A(q)⁻¹ G(q) evaluated at q without expanding the inverse (MODEL.md §3)."""
+    quad, (psi, gx, gy) = sampled_modes(p.modes, 48, 40)
+    w = quad.w
+    h = p.h / p.d
+    k = np.array([wave_number(m) for m in p.modes])
+    kap = k * np.tanh(k * h)
+    eta = q @ psi
+    G = np.einsum("iq,nq,q->ni", psi, psi * (1 + kap[:, None] * eta + 0.5 * k[:, None] ** 2 * eta**2), w)
+    grad = np.einsum("iq,jq->ijq", gx, gx) + np.einsum("iq,jq->ijq", gy, gy)
+    pp = np.einsum("iq,jq->ijq", psi, psi)
+    F0 = grad + np.einsum("n,k,nkq->nkq", kap, kap, pp)
+    F1 = (kap[:, None] + kap[None, :])[:, :, None] * grad + (np.outer(k**2, kap) + np.outer(kap, k**2))[:, :, None] * pp
+    A = np.diag(kap) * np.pi / 4 + np.einsum("q,nkq,q->nk", eta, F0, w) + 0.5 * np.einsum("q,nkq,q->nk", eta**2, F1, w)
+    return coefficients(p).rho * G.T @ np.linalg.solve(A, G)
+
+
+def test_mass_expansion_is_second_order_accurate():
+    """The stored M0 + M1 q + M2 q q differs from the direct inverse by O(|q|³) (ratio 8 per halving)."""
+    p = preset("A", truncation="full")
+    c = coefficients(p)
+    d = np.random.default_rng(0).normal(size=5)
+    errs = []
+    for s in (0.04, 0.02, 0.01):
+        q = s * d
+        poly = c.M0 + c.M1 @ q + (c.M2 @ q) @ q
+        errs.append(np.max(np.abs(_mass_by_direct_inversion(p, q) - poly)))
+    ratios = np.array(errs[:-1]) / np.array(errs[1:])
+    assert np.all(ratios > 7.0) and np.all(ratios < 9.0), ratios
+
+
+def test_tensors_are_symmetric():
+    c = coefficients(preset("B", truncation="full"))
+    np.testing.assert_allclose(c.M1, c.M1.transpose(1, 0, 2), atol=1e-15)
+    np.testing.assert_allclose(c.M2, c.M2.transpose(1, 0, 2, 3), atol=1e-15)
+    np.testing.assert_allclose(c.M2, c.M2.transpose(0, 1, 3, 2), atol=1e-15)
+    np.testing.assert_allclose(c.U4, c.U4.transpose(1, 0, 3, 2), atol=1e-18)
+
+
+def test_nm_truncation_keeps_only_fourth_order_terms():
+    p = preset("A")
+    c = coefficients(p)
+    m1, m2, m4 = truncation_masks(p.modes, "nm")
+    assert not np.any(c.M1[~m1]) and not np.any(c.M2[~m2]) and not np.any(c.U4[~m4])
+    # the secondary-secondary block of M(q) is constant in the nm truncation
+    assert not np.any(c.M1[2:, 2:, :])
+    full = coefficients(p.replace(truncation="full"))
+    assert np.count_nonzero(full.M1) > np.count_nonzero(c.M1)
+    # the kept terms are the same numbers
+    np.testing.assert_array_equal(c.M1[m1], full.M1[m1])
+
+
+def test_no_surface_tension_means_no_quartic_potential():
+    c = coefficients(preset("A", B0=float("inf")))
+    assert c.sigma == 0 and not np.any(c.U4)
+
+
+def test_coefficients_are_cached_per_geometry():
+    p = preset("A", h=2.345)
+    c1 = coefficients(p)
+    assert coefficients(p.replace(nu_x=0.5, E_ex=0.0)) is c1
+    assert coefficients(p.replace(h=2.4)) is not c1
