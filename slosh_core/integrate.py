@@ -11,13 +11,12 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .equations import Model, ModelError, acceleration, build_model, check_state, mass_matrix, wall_height
+from .engine import AMPLITUDE_BOUND, integrate_lanes
+from .kernels import STATUS
 from .params import SystemParams
 
 METHODS = ("rk4", "dop853")
-
-AMPLITUDE_BOUND = 2.0
-"""Largest allowed ``|P_i|`` (units of d): a coordinate of two tank diameters is far past any weakly
-nonlinear model's validity, so it is reported as a diverging response instead of integrated on."""
+ENGINES = ("numba", "numpy")
 
 
 class IntegrationError(ModelError):
@@ -188,6 +187,27 @@ def _dop853(model, y0, t_start, t_end, dt, record_every, bound, rtol, atol):
     return ts, ys, None
 
 
+def _rk4_compiled(model, y0, t_start, t_end, dt, record_every, bound):
+    n_steps = int(round((t_end - t_start) / dt))
+    lanes = integrate_lanes(model.params, y0, t_start, n_steps, dt, record_every=record_every, amplitude_bound=bound)
+    rows = lanes.record[0]
+    ts = t_start + dt * record_every * np.arange(len(rows))
+    code = int(lanes.status[0])
+    if code == 0:
+        if n_steps % record_every:
+            rows = np.vstack([rows, lanes.y])
+            ts = np.append(ts, t_end)
+        return ts, rows, None
+    t_fail = float(lanes.t_stop[0])
+    good = (int(round((t_fail - t_start) / dt)) - 1) // record_every + 1
+    reason = STATUS[code]
+    if code == 2:
+        reason += f": the amplitude is beyond the {model.params.truncation!r} expansion's validity"
+    elif code == 3:
+        reason = f"the response diverged: {reason} {bound:g} d"
+    return ts[:good], rows[:good], (t_fail, f"{reason} (at t = {t_fail:.6g})")
+
+
 def simulate(
     params: SystemParams,
     t_end: float = 200.0,
@@ -200,11 +220,14 @@ def simulate(
     atol: float = 1e-12,
     amplitude_bound: float = AMPLITUDE_BOUND,
     raise_on_error: bool = True,
+    engine: str = "numba",
 ) -> SimulationResult:
     """Return the :class:`SimulationResult` of ``params`` from ``t_start`` to ``t_end`` (nondimensional).
 
     ``method='rk4'``: classical fixed-step Runge–Kutta with step ``dt`` (the paper's scheme);
     ``'dop853'``: scipy's adaptive 8th-order scheme (``rtol``, ``atol``), sampled every ``dt``.
+    ``engine``: ``'numba'`` (compiled kernels of :mod:`~slosh_core.kernels`, default) or ``'numpy'`` (the
+    pure reference RHS of :mod:`~slosh_core.equations`); DOP853 always uses the reference RHS.
     ``initial``: None (rest), a dict of coordinates/velocities (``{'q2': 0.01, 'q5': 0.001, 'dX': 0}``)
     or a state array ``(P, Ṗ)``. The excitation phase is ``ν_x t``, so a run continued from ``t_start``
     keeps it continuous. A sample is kept every ``record_every`` steps. If the state stops being finite,
@@ -214,6 +237,8 @@ def simulate(
     """
     if method not in METHODS:
         raise ValueError(f"method = {method!r} is not allowed: use one of {METHODS}")
+    if engine not in ENGINES:
+        raise ValueError(f"engine = {engine!r} is not allowed: use one of {ENGINES}")
     _validate_times(t_end, dt, t_start)
     if int(record_every) < 1:
         raise ValueError(f"record_every = {record_every!r} must be a positive integer")
@@ -222,12 +247,15 @@ def simulate(
     if method == "rk4":
         if abs((t_end - t_start) / dt - round((t_end - t_start) / dt)) > 1e-9 * (t_end - t_start) / dt:
             raise ValueError(f"dt = {dt!r} does not divide t_end - t_start = {t_end - t_start!r} into whole steps")
-        ts, ys, failure = _rk4(model, y0, t_start, t_end, dt, int(record_every), amplitude_bound)
+        rk4 = _rk4_compiled if engine == "numba" else _rk4
+        ts, ys, failure = rk4(model, y0, t_start, t_end, dt, int(record_every), amplitude_bound)
     else:
         ts, ys, failure = _dop853(model, y0, t_start, t_end, dt, int(record_every), amplitude_bound, rtol, atol)
     n = model.ndof
     P, V = ys[:, :n], ys[:, n:]
-    info = {} if failure is None else {"error": failure[1], "t_error": failure[0]}
+    info = {"engine": engine if method == "rk4" else "numpy"}
+    if failure is not None:
+        info |= {"error": failure[1], "t_error": failure[0]}
     result = SimulationResult(params, model.dof_names, ts, P, V, wall_height(model, P), method, dt, info)
     if failure is not None and raise_on_error:
         raise IntegrationError(failure[1], failure[0], failure[1], result)

@@ -1,0 +1,117 @@
+"""Batched compiled integration: many independent lanes (parameter sets or initial states) at once.
+
+Each lane has its own parameters (same kernel structure), start state and start time; all share ``dt``
+and the number of steps. A lane that hits a bad state (non-finite, ``M(P)`` not positive definite, a
+coordinate beyond ``amplitude_bound``) stops with its time and reason; the other lanes go on. Work is
+split across threads (the kernels release the GIL).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kernels import STATUS, kernel_for, pack, structure_key
+from .params import SystemParams
+
+AMPLITUDE_BOUND = 2.0
+"""Largest allowed ``|P_i|`` (units of d): two tank diameters is far past any weakly nonlinear model's
+validity, so the lane is reported as a diverging response instead of integrated on."""
+
+_THREADS = ThreadPoolExecutor(max_workers=2, thread_name_prefix="slosh-lanes")
+
+
+@dataclass(frozen=True)
+class LaneResult:
+    """Outcome of :func:`integrate_lanes` for B lanes.
+
+    ``y`` (B, 2n) final states; ``t`` (B,) final times; ``record`` (B, n_rec, 2n) or None, sampled every
+    ``record_every`` steps from the start (row 0 = initial state); ``amp_max`` (B, n+1) max |P_i| and
+    max |η(a,0)| over the tail; ``radius_mean`` (B, n) tail mean of ``sqrt(P_i² + (Ṗ_i/ν_x)²)``;
+    ``status`` (B,) 0 ok, else a code of :data:`~slosh_core.kernels.STATUS`; ``t_stop`` (B,) time of the stop.
+    """
+
+    y: np.ndarray
+    t: np.ndarray
+    record: np.ndarray | None
+    amp_max: np.ndarray
+    radius_mean: np.ndarray
+    status: np.ndarray
+    t_stop: np.ndarray
+
+    def message(self, lane: int) -> str:
+        """Return a sentence for lane ``lane``'s status (empty when it finished normally)."""
+        code = int(self.status[lane])
+        if code == 0:
+            return ""
+        return f"{STATUS[code]} at t = {self.t_stop[lane]:.6g}"
+
+
+def coefficient_matrix(params: Sequence[SystemParams]) -> np.ndarray:
+    """Return the (B, n_terms) coefficient rows of ``params`` (all of one kernel structure)."""
+    keys = {structure_key(p) for p in params}
+    if len(keys) != 1:
+        raise ValueError(f"lanes of one batch must share modes, truncation and y_free; got {len(keys)} structures")
+    kernel = kernel_for(params[0])
+    return np.array([pack(p, kernel.terms) for p in params])
+
+
+def integrate_lanes(
+    params: SystemParams | Sequence[SystemParams],
+    y0: np.ndarray,
+    t0: float | np.ndarray,
+    n_steps: int,
+    dt: float,
+    record_every: int = 0,
+    tail_steps: int | None = None,
+    amplitude_bound: float = AMPLITUDE_BOUND,
+    coefficients: np.ndarray | None = None,
+    threads: int = 2,
+) -> LaneResult:
+    """Advance B lanes by ``n_steps`` RK4 steps of ``dt``; return a :class:`LaneResult`.
+
+    ``params``: one parameter set for all lanes or one per lane; ``y0`` (B, 2n) or (2n,) start states
+    ``(P, Ṗ)``; ``t0`` start time(s), so the excitation phase ``ν_x t`` continues across calls;
+    ``record_every`` > 0 keeps a sample every that many steps; tail statistics cover the last
+    ``tail_steps`` steps (default: the last 10 %). ``coefficients`` may pass pre-packed rows.
+    """
+    y = np.array(y0, dtype=float, ndmin=2)
+    B = y.shape[0]
+    plist = [params] * B if isinstance(params, SystemParams) else list(params)
+    if len(plist) != B:
+        raise ValueError(f"got {len(plist)} parameter sets for {B} lanes")
+    kernel = kernel_for(plist[0])
+    n = kernel.ndof
+    if y.shape[1] != 2 * n:
+        raise ValueError(f"y0 has {y.shape[1]} columns; this model needs 2·ndof = {2 * n}")
+    if not np.all(np.isfinite(y)):
+        raise ValueError("y0 is not finite")
+    n_steps = int(n_steps)
+    if n_steps < 0 or not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"need n_steps >= 0 and dt > 0; got n_steps = {n_steps}, dt = {dt!r}")
+    c = coefficient_matrix(plist) if coefficients is None else np.ascontiguousarray(coefficients, dtype=float)
+    t = np.broadcast_to(np.asarray(t0, dtype=float), (B,)).copy()
+    tail = max(1, n_steps // 10) if tail_steps is None else int(tail_steps)
+    tail_start = n_steps - tail + 1
+    rec = int(record_every)
+    out = np.zeros((B, n_steps // rec + 1, 2 * n)) if rec > 0 else np.zeros((B, 1, 2 * n))
+    amp = np.zeros((B, n + 1))
+    rad = np.zeros((B, n))
+    status = np.zeros(B, dtype=np.int64)
+    t_stop = np.full(B, np.nan)
+    run = kernel.rk4_lanes
+    chunks = np.array_split(np.arange(B), min(max(1, threads), B))
+    if len(chunks) == 1:
+        run(y, t, c, dt, n_steps, amplitude_bound, rec, out, tail_start, amp, rad, status, t_stop)
+    else:
+        # contiguous slices are views: each thread writes its own lanes in place
+        def work(ix):
+            s = slice(ix[0], ix[-1] + 1)
+            run(y[s], t[s], c[s], dt, n_steps, amplitude_bound, rec, out[s], tail_start, amp[s], rad[s], status[s],
+                t_stop[s])
+
+        list(_THREADS.map(work, [ix for ix in chunks if len(ix)]))
+    return LaneResult(y, t, out if rec > 0 else None, amp, rad, status, t_stop)
