@@ -10,8 +10,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .equations import Model, ModelError, acceleration, build_model, check_state, mass_matrix, wall_height
 from .engine import AMPLITUDE_BOUND, integrate_lanes
+from .equations import Model, ModelError, acceleration, build_model, check_state, mass_matrix, wall_height
 from .kernels import STATUS
 from .params import SystemParams
 

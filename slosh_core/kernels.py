@@ -228,7 +228,7 @@ def generate_source(params: SystemParams) -> tuple[str, tuple[Term, ...]]:
         w = f"c[{scalars['omega_ref']}]"
         q2 = f"p{i2}" if i2 >= 0 else "0.0"
         v2 = f"v{i2}" if i2 >= 0 else "0.0"
-        ap(f"    sq_eta = 0.0")
+        ap("    sq_eta = 0.0")
         ap(f"    if c[{slots['baffle'][i1]}] != 0.0:")
         ap(f"        iw2 = 1.0/({w}*{w})")
         ap(f"        e11 = p{i1}*p{i1} + v{i1}*v{i1}*iw2")
