@@ -16,6 +16,7 @@ from dataclasses import fields
 
 import numpy as np
 
+from . import cli_stability, cli_sweep
 from .coefficients import coefficients, truncation_masks
 from .integrate import METHODS, IntegrationError, simulate
 from .linear import linear_frequencies
@@ -188,6 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument(f"--{name}", dest=f"init_{name}", type=float, default=None, metavar="X",
                         help=f"initial {name}")
     command("coefficients", cmd_coefficients, "coefficient tensors and their conventions")
+    cli_sweep.register(command)
+    cli_stability.register(command)
     return parser
 
 

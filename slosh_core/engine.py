@@ -115,3 +115,32 @@ def integrate_lanes(
 
         list(_THREADS.map(work, [ix for ix in chunks if len(ix)]))
     return LaneResult(y, t, out if rec > 0 else None, amp, rad, status, t_stop)
+
+
+def frequency_slots(params: SystemParams) -> tuple[int, int]:
+    """Return the positions of ``ν_x`` and of the baffle estimator's reference frequency in a coefficient row."""
+    terms = kernel_for(params).terms
+    kinds = [t.kind for t in terms]
+    return kinds.index("nu_x"), kinds.index("omega_ref")
+
+
+def with_frequency(params: SystemParams, rows: np.ndarray, nu_x: float | np.ndarray) -> np.ndarray:
+    """Return coefficient ``rows`` (B, n_terms) of ``params``' structure with the excitation frequency set to ``nu_x``.
+
+    Equivalent to packing ``params.replace(nu_x=nu_x)`` for excited systems (the baffle's amplitude
+    estimator uses ``ν_x`` as its reference frequency), without rebuilding the model.
+    """
+    i_nu, i_ref = frequency_slots(params)
+    out = np.array(rows, dtype=float, ndmin=2)
+    nu = np.broadcast_to(np.asarray(nu_x, dtype=float), (out.shape[0],))
+    if not np.all(np.isfinite(nu)) or np.any(nu <= 0):
+        raise ValueError(f"nu_x = {nu_x!r} is not allowed: it must be finite and > 0")
+    out[:, i_nu] = nu
+    excited = out[:, i_ref] == rows_nu_x(params, rows)
+    out[:, i_ref] = np.where(excited, nu, out[:, i_ref])
+    return out
+
+
+def rows_nu_x(params: SystemParams, rows: np.ndarray) -> np.ndarray:
+    """Return the ``ν_x`` stored in each coefficient row."""
+    return np.array(rows, ndmin=2)[:, frequency_slots(params)[0]]

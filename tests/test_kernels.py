@@ -79,3 +79,15 @@ def test_phase_continuity_across_calls():
     second = integrate_lanes(p, first.y, first.t, 563, 0.1)
     np.testing.assert_allclose(second.y, whole.y, atol=1e-12)
     assert second.t[0] == pytest.approx(100.0)
+
+
+def test_with_frequency_equals_repacking():
+    from slosh_core.engine import coefficient_matrix, with_frequency
+
+    p = preset("B", baffle=True, nu_x=0.7)
+    rows = coefficient_matrix([p, p.replace(E_ex=0.0)])
+    changed = with_frequency(p, rows, 0.95)
+    np.testing.assert_array_equal(changed[0], pack(p.replace(nu_x=0.95)))
+    np.testing.assert_array_equal(changed[1], pack(p.replace(nu_x=0.95, E_ex=0.0)))
+    with pytest.raises(ValueError, match="nu_x"):
+        with_frequency(p, rows, 0.0)
