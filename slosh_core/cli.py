@@ -167,6 +167,21 @@ def cmd_coefficients(args) -> int:
     return 0
 
 
+def cmd_reproduce(args) -> int:
+    """Regenerate the paper's figures and the comparison report into ``--out``."""
+    from .reproduce import reproduce
+
+    def progress(done, total, message):
+        if not args.json:
+            print(f"[{done}/{total}] {message}", file=sys.stderr)
+
+    report = reproduce(args.out, fast=args.fast, progress=progress)
+    payload = {"out": str(report.out), "files": [str(p) for p in report.files], "rows": len(report.rows),
+               "timings": report.timings}
+    _emit(args, payload, f"wrote {len(report.files)} files and REPORT.md to {report.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the ``slosh`` argument parser with all subcommands."""
     parser = argparse.ArgumentParser(prog="slosh", description=__doc__.splitlines()[0])
@@ -189,6 +204,12 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument(f"--{name}", dest=f"init_{name}", type=float, default=None, metavar="X",
                         help=f"initial {name}")
     command("coefficients", cmd_coefficients, "coefficient tensors and their conventions")
+    sp = sub.add_parser("reproduce", help="regenerate the paper's figures and REPORT.md",
+                        description="regenerate the paper's figures (PNG + CSV) and the comparison report REPORT.md")
+    sp.add_argument("--out", default="reproduction", help="output folder (default ./reproduction)")
+    sp.add_argument("--fast", action="store_true", help="coarser grids and shorter runs (CI smoke test)")
+    sp.add_argument("--json", action="store_true", help="machine-readable output")
+    sp.set_defaults(func=cmd_reproduce)
     cli_sweep.register(command)
     cli_stability.register(command)
     return parser

@@ -1,0 +1,37 @@
+"""Smoke test of `slosh reproduce --fast`: every figure file is produced and the report's table is filled."""
+
+import re
+
+import pytest
+
+from slosh_core.cli import main
+
+EXPECTED = [
+    "fig2_example1.png", "fig2_example1.csv", "fig3_example2.png", "fig4_example3.png",
+    "fig5_phase_q2.png", "fig6_phase_q5.png", "fig7a_step_sizes_q2.png", "fig8a_step_sizes_q5.png",
+]
+
+
+@pytest.fixture(scope="module")
+def reproduction(tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro")
+    assert main(["reproduce", "--out", str(out), "--fast", "--json"]) == 0
+    return out
+
+
+def test_every_figure_written(reproduction):
+    for name in EXPECTED:
+        path = reproduction / name
+        assert path.exists() and path.stat().st_size > 1000, name
+        if name.endswith(".png"):
+            assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_report_table_filled(reproduction):
+    text = (reproduction / "REPORT.md").read_text()
+    rows = [line for line in text.splitlines() if line.startswith("| ") and not line.startswith("| quantity")]
+    assert len(rows) >= 13
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert len(cells) == 5 and cells[0] and cells[1] and cells[2], row
+    assert re.search(r"\| ν_a \(B\) \| 0\.6617 \| 0\.6617", text)
