@@ -32,6 +32,6 @@ def test_report_table_filled(reproduction):
     rows = [line for line in text.splitlines() if line.startswith("| ") and not line.startswith("| quantity")]
     assert len(rows) >= 13
     for row in rows:
-        cells = [c.strip() for c in row.strip("|").split("|")]
+        cells = [c.strip() for c in re.split(r"(?<!\\)\|", row.strip()[1:-1])]
         assert len(cells) == 5 and cells[0] and cells[1] and cells[2], row
     assert re.search(r"\| ν_a \(B\) \| 0\.6617 \| 0\.6617", text)
