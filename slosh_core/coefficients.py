@@ -176,7 +176,8 @@ class SloshCoefficients:
     liquid_mass: float
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
+def frozen_array(a) -> np.ndarray:
+    """Return a read-only float copy of ``a`` (results are shared through caches, so nobody may mutate them)."""
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
@@ -202,14 +203,14 @@ def _coefficients_cached(h_d: float, mu: float, nu1: float, B0: float, modes: tu
         sigma=sigma,
         k=geo.k,
         kappa=geo.kappa,
-        nu=_frozen(np.sqrt(np.diag(K) / np.diag(M0))),
-        M0=_frozen(M0),
-        M1=_frozen(rho * geo.M1 * m1),
-        M2=_frozen(rho * geo.M2 * m2),
-        K=_frozen(K),
-        U4=_frozen(U4),
-        coupling_x=_frozen(rho * geo.moment_x),
-        coupling_y=_frozen(rho * geo.moment_y),
+        nu=frozen_array(np.sqrt(np.diag(K) / np.diag(M0))),
+        M0=frozen_array(M0),
+        M1=frozen_array(rho * geo.M1 * m1),
+        M2=frozen_array(rho * geo.M2 * m2),
+        K=frozen_array(K),
+        U4=frozen_array(U4),
+        coupling_x=frozen_array(rho * geo.moment_x),
+        coupling_y=frozen_array(rho * geo.moment_y),
         psi_wall=geo.psi_wall,
         liquid_mass=mu,
     )

@@ -15,18 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .baffle import miles_gain, primary_envelope
-from .coefficients import SloshCoefficients, coefficients
+from .coefficients import SloshCoefficients, coefficients, frozen_array
 from .params import SystemParams
 
 
 class ModelError(ValueError):
     """The state left the model's domain: the mass matrix is not positive definite or a value is not finite."""
-
-
-def _frozen(a) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -111,17 +105,17 @@ def build_model(params: SystemParams) -> Model:
         params=params,
         slosh=c,
         dof_names=names,
-        M0=_frozen(M0),
-        M1=_frozen(M1),
-        M2=_frozen(M2),
-        K=_frozen(K),
-        U4=_frozen(U4),
-        gamma0=_frozen(gamma0),
-        gamma1=_frozen(gamma1),
-        damping=_frozen(damping),
-        baffle_damping=_frozen(baffle_damping),
-        forcing=_frozen(forcing),
-        wall=_frozen(wall),
+        M0=frozen_array(M0),
+        M1=frozen_array(M1),
+        M2=frozen_array(M2),
+        K=frozen_array(K),
+        U4=frozen_array(U4),
+        gamma0=frozen_array(gamma0),
+        gamma1=frozen_array(gamma1),
+        damping=frozen_array(damping),
+        baffle_damping=frozen_array(baffle_damping),
+        forcing=frozen_array(forcing),
+        wall=frozen_array(wall),
         nu_x=params.nu_x,
         omega_ref=params.nu_x if excited else float(c.nu[c.modes.index((1, 1, "cos"))]),
         primary=(i1, i2),
