@@ -1,0 +1,45 @@
+"""Columns of time histories: what the plots draw and what the CSV download writes.
+
+Columns: ``t``, the coordinates (``X``, ``q1`` … ``q5``, units of d), ``eta`` (wave height at (a, 0),
+units of d) and the velocities ``dX``, ``dq1`` … (units of d per nondimensional time), each a NumPy array.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+
+import numpy as np
+import pandas as pd
+
+from slosh_core import SimulationResult, SystemParams
+
+Columns = dict[str, np.ndarray]
+
+
+def column_names(dof_names: tuple[str, ...]) -> list[str]:
+    """Return the column names of a history for coordinates ``dof_names``."""
+    return ["t", *dof_names, "eta", *(f"d{name}" for name in dof_names)]
+
+
+def empty_columns(dof_names: tuple[str, ...]) -> Columns:
+    """Return a history with no rows."""
+    return {c: np.zeros(0) for c in column_names(dof_names)}
+
+
+def history_columns(result: SimulationResult, rows: slice = slice(None)) -> Columns:
+    """Return the columns of ``result`` (only ``rows`` of it)."""
+    data = {"t": result.t[rows]}
+    data.update({name: result.P[rows, i] for i, name in enumerate(result.dof_names)})
+    data["eta"] = result.eta[rows]
+    data.update({f"d{name}": result.V[rows, i] for i, name in enumerate(result.dof_names)})
+    return data
+
+
+def history_csv(data: Mapping[str, np.ndarray], params: SystemParams | None, model_version: str) -> str:
+    """Return the columns ``data`` as CSV text, preceded by ``#`` lines naming the model version and parameters."""
+    described = "invalid" if params is None else json.dumps(params.to_dict())
+    header = (f"# slosh time history, model version {model_version}\n"
+              f"# parameters: {described}\n"
+              "# units: lengths in d, time in sqrt(M/k); eta is the wave height at (a, 0)\n")
+    return header + pd.DataFrame({k: np.asarray(v) for k, v in data.items()}).to_csv(index=False, float_format="%.10g")

@@ -1,0 +1,78 @@
+"""Guided examples: the paper's examples 1–3 (system A) and the Fig. 11 study (system B), one click each.
+
+Each example is a preset plus the state fields it sets, and a sentence on what to look for. Applying one
+switches to recompute mode, so the run starts from the example's initial conditions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .state import INITIAL_FIELDS, AppState
+
+SEEDS = {"init_q2": 0.01, "init_q5": 0.001}
+"""The paper's small nonplanar seeds; the other coordinates start at rest."""
+
+_REST = dict.fromkeys(INITIAL_FIELDS, 0.0)
+
+
+@dataclass(frozen=True)
+class GuidedExample:
+    """A named set of choices: ``preset`` first, then ``settings`` (AppState fields), and what to look for."""
+
+    title: str
+    preset: str
+    settings: dict = field(default_factory=dict)
+    look_for: str = ""
+
+
+def _system_a(nu_x: float, initial: dict) -> dict:
+    return {"nu_x": nu_x, "E_ex": 0.010, "baffle": False, "truncation": "nm", "dt": 0.1, "t_end": 600,
+            **_REST, **initial}
+
+
+def _system_b(nu_x: float, baffle: bool, zeta_x: float) -> dict:
+    return {"nu_x": nu_x, "E_ex": 0.010, "baffle": baffle, "zeta_x": zeta_x, "truncation": "nm", "dt": 0.5,
+            "t_end": 2500, **_REST, **SEEDS}
+
+
+EXAMPLES: tuple[GuidedExample, ...] = (
+    GuidedExample(
+        "Example 1: A, ν_x = 0.80", "A", _system_a(0.80, SEEDS),
+        "The nonplanar seeds q2 and q5 die out: the planar response is stable and the (q2, dq2/dt) portrait "
+        "spirals into a focus at the origin."),
+    GuidedExample(
+        "Example 2: A, ν_x = 0.90", "A", _system_a(0.90, SEEDS),
+        "The same seeds now grow, q2 and q5 together, and settle on a nonplanar (swirling) limit cycle: "
+        "the synchronous Hopf bifurcation has happened between 0.80 and 0.90."),
+    GuidedExample(
+        "Example 3: A, ν_x = 0.90, at rest", "A", _system_a(0.90, {}),
+        "Without a seed q2 and q5 stay exactly zero: the planar solution still exists at 0.90, but it is "
+        "unstable, as example 2 shows."),
+    GuidedExample(
+        "Fig. 11: B at ν_x = 0.85 ≈ ν1, no baffle", "B", _system_b(0.85, False, 0.098),
+        "X nearly stands still, the liquid acting as a tuned absorber, while the sloshing is large and "
+        "turns nonplanar (q2 grows). Compare the tail maxima with the next example."),
+    GuidedExample(
+        "Fig. 11: B at ν_x = 0.85, with baffle", "B", _system_b(0.85, True, 0.098),
+        "The baffle suppresses the nonplanar sloshing, yet X grows: near the sloshing frequency the baffle's "
+        "damping acts on the structure like negative damping. This is the paper's damping osmosis."),
+    GuidedExample(
+        "Fig. 11: B at ν_x = 0.66 ≈ ν_a, no baffle", "B", _system_b(0.66, False, 0.098),
+        "Near the lower coupled frequency the structure and the liquid move together with large amplitude."),
+    GuidedExample(
+        "Fig. 11: B at ν_x = 0.66, with baffle", "B", _system_b(0.66, True, 0.098),
+        "Here the baffle lowers X as well: away from the sloshing frequency its damping passes through the "
+        "liquid to the structure."),
+    GuidedExample(
+        "Fig. 11: B at ν_x = 0.66, large damper ζ_x = 0.15", "B", _system_b(0.66, False, 0.15),
+        "Compared with the small damper, both X and the sloshing are lower: the structure's damping "
+        "permeates through the liquid."),
+)
+
+
+def apply_example(state: AppState, example: GuidedExample) -> None:
+    """Set ``state`` to ``example`` in recompute mode (the preset first, so the settings override it)."""
+    state.mode = "recompute"
+    state.preset = example.preset
+    state.param.update(**example.settings)

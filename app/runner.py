@@ -1,0 +1,177 @@
+"""Background work for a session: the shared worker pool, delivery to the event loop, latest-wins tasks.
+
+Rule of the dashboard: computations run in the executor, never on the Bokeh event loop; their outcomes come
+back through a *dispatch* function that runs a callback on the session's loop (``pn.state.execute`` with
+the session's document). Both are injectable, so tests run work inline or wait on futures.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
+
+import panel as pn
+import param
+from panel.io.state import set_curdoc
+
+from slosh_core import PRESETS, IntegrationError, simulate
+
+log = logging.getLogger(__name__)
+
+Dispatch = Callable[[Callable[[], None]], None]
+"""Runs a zero-argument callback on the session's event loop (possibly later)."""
+
+WORKERS = 2
+"""Threads of the shared pool: the compiled kernels release the GIL, so threads use both cores."""
+
+_pool: Executor | None = None
+_pool_lock = threading.Lock()
+
+
+def shared_executor() -> Executor:
+    """Return the process-wide worker pool shared by all sessions (created on first use, then warmed up)."""
+    global _pool
+    with _pool_lock:
+        if _pool is None:
+            _pool = ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="slosh-app")
+            _pool.submit(warm_up)
+        return _pool
+
+
+def warm_up() -> None:
+    """Run one step, so the compiled kernels are loaded before the first user's run needs them."""
+    simulate(PRESETS["A"], t_end=0.1, dt=0.1)
+
+
+def run_inline(callback: Callable[[], None]) -> None:
+    """Dispatch by calling ``callback`` at once (no server session: scripts, notebooks, tests)."""
+    callback()
+
+
+def loop_dispatcher() -> Dispatch:
+    """Return a :data:`Dispatch` onto the current session's event loop, or :func:`run_inline` outside a server.
+
+    The document is captured now, on the loop, because worker threads have no current document.
+    """
+    doc = pn.state.curdoc
+    if doc is None or doc.session_context is None:
+        return run_inline
+
+    def dispatch(callback: Callable[[], None]) -> None:
+        with set_curdoc(doc):
+            pn.state.execute(callback, schedule=True)
+
+    return dispatch
+
+
+def describe_failure(exc: BaseException) -> tuple[object | None, str]:
+    """Return ``(what is left to show, message for the page)`` for an exception raised by a computation.
+
+    A stopped integration keeps its partial history; invalid input gives its own readable message; anything
+    else is a bug, logged with its traceback and reported without it.
+    """
+    if isinstance(exc, IntegrationError):
+        return exc.partial, f"The integration stopped: {exc}. The plots show the history up to then."
+    if isinstance(exc, ValueError):
+        return None, str(exc)
+    log.error("a background computation failed", exc_info=exc)
+    return None, (f"The computation failed unexpectedly ({type(exc).__name__}: {exc}). "
+                  "The server keeps running; change a setting to try again.")
+
+
+def _timed(fn: Callable, *args) -> tuple[object, float]:
+    start = time.perf_counter()
+    value = fn(*args)
+    return value, time.perf_counter() - start
+
+
+class LatestTask(param.Parameterized):
+    """Runs one function at a time in the executor; a new :meth:`submit` supersedes the previous one.
+
+    A superseded computation is cancelled if it has not started, and its outcome is dropped if it has, so
+    the parameters below only ever show the newest request. They change on the event loop only.
+    """
+
+    result = param.Parameter(None, doc="Value of the newest finished request (the partial history if it stopped).")
+    error = param.String("", doc="Readable message of the newest request's failure, '' when it succeeded.")
+    busy = param.Boolean(False, doc="True while the newest request is computing.")
+    elapsed = param.Number(None, allow_None=True, doc="Seconds the newest successful request took in the worker.")
+
+    def __init__(self, executor: Executor | None = None, dispatch: Dispatch | None = None, **params):
+        super().__init__(**params)
+        self._executor = executor or shared_executor()
+        self._dispatch = dispatch or loop_dispatcher()
+        self._generation = 0
+        self._pending: Future | None = None
+        self._closed = False
+
+    def submit(self, fn: Callable, *args) -> Future:
+        """Compute ``fn(*args)`` in the executor; return a future that resolves once the outcome is handled.
+
+        The returned future's value is True if the outcome was applied to the parameters, False if it was
+        dropped (superseded, cancelled or the session closed).
+        """
+        if self._closed:
+            raise RuntimeError("this task's session is closed")
+        self.cancel()
+        generation = self._generation
+        handled: Future = Future()
+        work = self._executor.submit(_timed, fn, *args)
+        self._pending = work
+        self.busy = True
+        work.add_done_callback(lambda done: self._hand_over(generation, done, handled))
+        return handled
+
+    def cancel(self) -> None:
+        """Drop the pending request, if any (its outcome will not be shown)."""
+        self._generation += 1
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            pending.cancel()
+        self.busy = False
+
+    def fail(self, message: str) -> None:
+        """Drop the pending request and show ``message`` instead of a result (e.g. the input is invalid)."""
+        self.cancel()
+        self.param.update(result=None, error=message, elapsed=None)
+
+    def close(self) -> None:
+        """Stop for good: the session is gone."""
+        self._closed = True
+        self.cancel()
+
+    def _current(self, generation: int) -> bool:
+        return not self._closed and generation == self._generation
+
+    def _hand_over(self, generation: int, work: Future, handled: Future) -> None:
+        """Runs in the worker thread (or wherever the future completed): forward to the loop if still wanted."""
+        if work.cancelled() or not self._current(generation):
+            handled.set_result(False)
+            return
+        try:
+            self._dispatch(lambda: self._deliver(generation, work, handled))
+        except Exception:  # the session's document is gone
+            log.debug("could not dispatch a finished computation", exc_info=True)
+            handled.set_result(False)
+
+    def _deliver(self, generation: int, work: Future, handled: Future) -> None:
+        """Runs on the event loop: apply the outcome unless a newer request superseded it meanwhile."""
+        try:
+            if not self._current(generation):
+                handled.set_result(False)
+                return
+            self._pending = None
+            exc = work.exception()
+            if exc is None:
+                value, elapsed = work.result()
+                self.param.update(result=value, error="", elapsed=elapsed, busy=False)
+            else:
+                value, message = describe_failure(exc)
+                self.param.update(result=value, error=message, elapsed=None, busy=False)
+            handled.set_result(True)
+        finally:
+            if not handled.done():
+                handled.set_result(False)

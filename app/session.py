@@ -1,0 +1,189 @@
+"""``AppSession``: one browser session's state, background runners and plot data, and how they are wired.
+
+- Input changes (already throttled by the widgets) start a recompute run in recompute mode; in run-live
+  mode the live runner reads them at its next piece.
+- Finished runs replace the plot data (one Bokeh ``ColumnDataSource`` that all plots draw); live pieces are
+  streamed into it with ``rollover``, a bounded window like an oscilloscope's.
+- ``message`` says what is wrong (invalid input, a stopped integration, a failed worker); ``summary``
+  describes what the plots show.
+- :meth:`connect` puts the parameters in the URL and stops the background work when the session closes.
+"""
+
+from __future__ import annotations
+
+import logging
+from concurrent.futures import Executor, Future
+
+import panel as pn
+import param
+from bokeh.models import ColumnDataSource
+
+from slosh_core import MODEL_VERSION, SimulationResult
+
+from .data import empty_columns, history_columns, history_csv
+from .live import Clock, LiveChunk, LiveRunner
+from .model_tables import model_summary
+from .runner import Dispatch, LatestTask, loop_dispatcher, shared_executor
+from .state import DOF_NAMES, INPUT_FIELDS, SYSTEM_FIELDS, AppState
+
+log = logging.getLogger(__name__)
+
+LIVE_WINDOW = 300.0
+"""Nondimensional time the live plots keep (about forty excitation periods)."""
+
+URL_PARAMETERS = {name: name for name in (*INPUT_FIELDS, "mode")}
+"""State fields carried by the page's URL (the preset follows from them)."""
+
+
+def live_rows(dt: float) -> int:
+    """Return the number of samples :data:`LIVE_WINDOW` holds at step ``dt``."""
+    return int(round(LIVE_WINDOW / dt)) + 1
+
+
+def describe_run(result: SimulationResult, elapsed: float | None) -> str:
+    """Return a one-line description of a finished run: span, samples, time taken, tail amplitudes."""
+    tail = result.tail_max()
+    amplitudes = ", ".join(f"|{k}| = {tail[k]:.4f}" for k in ("X", "q1", "q2", "q5", "eta"))
+    took = "" if elapsed is None else f", computed in {1000 * elapsed:.0f} ms"
+    stride = result.t[1] - result.t[0] if len(result.t) > 1 else result.dt
+    return (f"t = {result.t[0]:g} … {result.t[-1]:g}, {len(result.t)} samples (every {stride:g}){took}. "
+            f"Max over the last 10 %: {amplitudes} (units of d).")
+
+
+class AppSession(param.Parameterized):
+    """The objects behind one page; see the module docstring. ``executor``, ``dispatch`` and ``clock``
+    default to the shared pool, the session's event loop and Panel's periodic callbacks."""
+
+    message = param.String("", doc="What prevents the plots from showing the current choices ('' if nothing).")
+    summary = param.String("", doc="What the plots show.")
+
+    def __init__(self, state: AppState | None = None, executor: Executor | None = None,
+                 dispatch: Dispatch | None = None, clock: Clock | None = None, **params):
+        super().__init__(**params)
+        executor = executor or shared_executor()
+        dispatch = dispatch or loop_dispatcher()
+        self.state = state or AppState()
+        self.recompute = LatestTask(executor, dispatch)
+        self.model = LatestTask(executor, dispatch)
+        self.live = LiveRunner(self.state, executor, dispatch, clock)
+        self.source = ColumnDataSource(empty_columns(DOF_NAMES))
+        self._started = False
+        self._closed = False
+        self._link_problem = ""
+        self.state.param.watch(self._on_input, list(INPUT_FIELDS))
+        self.state.param.watch(self._on_system, list(SYSTEM_FIELDS))
+        self.state.param.watch(self._on_mode, "mode")
+        self.recompute.param.watch(self._show_run, ["result", "error", "elapsed"])
+        self.live.param.watch(self._stream_chunk, "chunk")
+        self.live.param.watch(self._refresh_message, "error")
+        self.live.param.watch(self._live_summary, "playing")
+
+    # lifecycle ------------------------------------------------------------------------------------------
+    def start(self) -> None:
+        """Compute what the page shows first (call once the page is loaded); nothing is computed before."""
+        self._started = True
+        self._on_system()
+        self._on_mode()
+
+    def connect(self, location=None) -> None:
+        """Sync the parameters with the URL (``location`` defaults to the page's) and clean up on close."""
+        location = location if location is not None else pn.state.location
+        if location is not None:
+            location.sync(self.state, URL_PARAMETERS, on_error=self._url_rejected)
+        if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
+            pn.state.on_session_destroyed(lambda _context: self.close())
+
+    def close(self) -> None:
+        """Stop all background work of this session."""
+        self._closed = True
+        self.recompute.close()
+        self.model.close()
+        self.live.close()
+        log.info("slosh session closed: its background work is stopped")
+
+    # what the views call --------------------------------------------------------------------------------
+    def restart_live(self) -> None:
+        """Return the live run to its initial conditions and clear the plots."""
+        self.live.reset()
+        self.source.data = empty_columns(DOF_NAMES)
+
+    def csv(self) -> str:
+        """Return what the plots show as CSV text (with the current parameters in its header)."""
+        try:
+            params = self.state.system_params()
+        except ValueError:
+            params = None
+        return history_csv(self.source.data, params, MODEL_VERSION)
+
+    def request_recompute(self) -> Future | None:
+        """Start a recompute run of the current choices; return its future (None if the input is invalid)."""
+        if self._closed:
+            return None
+        try:
+            request = self.state.run_request()
+        except ValueError as exc:
+            self.recompute.fail(str(exc))
+            return None
+        return self.recompute.submit(request.simulate)
+
+    # watchers -------------------------------------------------------------------------------------------
+    def _on_input(self, *_events) -> None:
+        self._link_problem = ""
+        if self._started and self.state.mode == "recompute":
+            self.request_recompute()
+        self._refresh_message()
+
+    def _on_system(self, *_events) -> None:
+        if self._closed or not self._started:
+            return
+        try:
+            params = self.state.system_params()
+        except ValueError as exc:
+            self.model.fail(str(exc))
+            return
+        self.model.submit(model_summary, params)
+
+    def _on_mode(self, *_events) -> None:
+        if not self._started:
+            return
+        if self.state.mode == "run live":
+            self.recompute.cancel()
+            self.restart_live()
+            self.live.play()
+        else:
+            self.live.pause()
+            self.request_recompute()
+        self._refresh_message()
+
+    def _refresh_message(self, *_events) -> None:
+        runner_error = self.recompute.error if self.state.mode == "recompute" else self.live.error
+        self.message = self.state.problem() or runner_error or self._link_problem
+
+    def _show_run(self, *_events) -> None:
+        result = self.recompute.result
+        shown = isinstance(result, SimulationResult) and len(result.t) > 0
+        with pn.io.hold():
+            self.source.data = history_columns(result) if shown else empty_columns(DOF_NAMES)
+            self.summary = describe_run(result, self.recompute.elapsed) if shown else ""
+            self._refresh_message()
+
+    def _stream_chunk(self, *_events) -> None:
+        chunk: LiveChunk | None = self.live.chunk
+        if chunk is None:
+            return
+        columns = history_columns(chunk.result, chunk.new_rows)
+        with pn.io.hold():
+            if chunk.first:
+                self.source.data = columns
+            else:
+                self.source.stream(columns, rollover=live_rows(chunk.result.dt))
+            self._live_summary()
+
+    def _live_summary(self, *_events) -> None:
+        if self.state.mode == "run live":
+            doing = "Running live" if self.live.playing else "Live run paused"
+            self.summary = f"{doing}: t = {self.live.t:.1f}; the plots keep the last {LIVE_WINDOW:g} time units."
+
+    def _url_rejected(self, values: dict) -> None:
+        self._link_problem = f"The link's parameters {values} could not be applied: some are outside the allowed ranges."
+        self._refresh_message()

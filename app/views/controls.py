@@ -1,0 +1,69 @@
+"""The sidebar: preset, the main knobs, and an advanced section (model, damping, run, initial conditions).
+
+Sliders are linked through ``value_throttled``: the state changes when a slider is released, so dragging
+never queues stale work. The baffle sliders' ranges follow the tank (``w < a = d/2``, ``D ≤ h``).
+"""
+
+from __future__ import annotations
+
+import panel as pn
+
+from ..state import INITIAL_FIELDS, ZETA_FIELDS, AppState
+
+SLIDER_STEPS = {"nu_x": 0.0025, "E_ex": 0.0005, "baffle_w": 0.05, "baffle_D": 0.05, "zeta_x": 0.002}
+INPUT_STEPS = {"mu": 0.01, "nu1": 0.001, "B0": 1.0, "h": 0.05, "d": 0.05, **dict.fromkeys(ZETA_FIELDS, 0.0005),
+               **dict.fromkeys(INITIAL_FIELDS, 0.001)}
+
+
+def slider(state: AppState, name: str, **kw) -> pn.widgets.FloatSlider:
+    """Return a throttled slider for the state's parameter ``name``."""
+    return pn.widgets.FloatSlider.from_param(state.param[name], throttled=True, step=SLIDER_STEPS[name], **kw)
+
+
+def number_input(state: AppState, name: str) -> pn.widgets.FloatInput:
+    """Return a numeric entry for the state's parameter ``name`` (applied on Enter or when it loses focus)."""
+    return pn.widgets.FloatInput.from_param(state.param[name], step=INPUT_STEPS[name], width=110)
+
+
+def _follow_tank(state: AppState, width: pn.widgets.FloatSlider, depth: pn.widgets.FloatSlider) -> None:
+    def update(*_events):
+        width.end = state.d / 2
+        depth.end = state.h
+
+    update()
+    state.param.watch(update, ["d", "h"])
+
+
+def advanced(state: AppState) -> pn.Card:
+    """Return the collapsed card with the tank, liquid, model, modal damping, run and initial conditions."""
+    grid = pn.GridBox(*(number_input(state, f) for f in ("d", "h", "mu", "nu1", "B0")), ncols=2)
+    zetas = pn.GridBox(*(number_input(state, f) for f in ZETA_FIELDS), ncols=2)
+    initial = pn.GridBox(*(number_input(state, f) for f in INITIAL_FIELDS), ncols=2)
+    run = pn.Row(pn.widgets.IntInput.from_param(state.param.t_end, step=50, width=110),
+                 pn.widgets.Select.from_param(state.param.dt, width=110))
+    return pn.Card(
+        pn.pane.Markdown("**Tank and liquid** (cm; μ, ν1, B0 nondimensional)", margin=(0, 5)), grid,
+        pn.pane.Markdown("**Modal damping ratios**", margin=(0, 5)), zetas,
+        pn.Row(pn.widgets.Select.from_param(state.param.truncation, width=110),
+               pn.widgets.Select.from_param(state.param.baffle_formula, width=110)),
+        pn.pane.Markdown("**Run** (recompute mode) and **initial conditions** (units of d)", margin=(0, 5)),
+        run, initial,
+        title="Advanced", collapsed=True, sizing_mode="stretch_width",
+    )
+
+
+def controls(state: AppState) -> pn.Column:
+    """Return the sidebar's widgets, all linked to ``state``."""
+    width, depth = slider(state, "baffle_w"), slider(state, "baffle_D")
+    _follow_tank(state, width, depth)
+    return pn.Column(
+        pn.widgets.Select.from_param(state.param.preset, sizing_mode="stretch_width"),
+        slider(state, "nu_x", format="0.0000"),
+        slider(state, "E_ex", format="0.0000"),
+        slider(state, "zeta_x", format="0.000"),
+        pn.widgets.Checkbox.from_param(state.param.baffle),
+        width,
+        depth,
+        advanced(state),
+        sizing_mode="stretch_width",
+    )

@@ -1,0 +1,56 @@
+"""The live view: mode, transport (play / pause / reset / speed), messages, CSV export and the plots."""
+
+from __future__ import annotations
+
+import io
+
+import panel as pn
+
+from ..session import AppSession
+from .history import time_histories
+from .phase import phase_portraits
+
+
+def transport(session: AppSession) -> pn.Row:
+    """Return play/pause, reset and speed controls of the live run (shown in run-live mode only)."""
+    play = pn.widgets.Toggle.from_param(session.live.param.playing, label="▶ Play / ❚❚ Pause", width=150,
+                                        color="success")
+    reset = pn.widgets.Button(label="⟲ Reset", width=90)
+    reset.on_click(lambda _event: session.restart_live())
+    speed = pn.widgets.FloatSlider.from_param(session.state.param.speed, step=1.0, width=220)
+    live = pn.bind(lambda mode: mode == "run live", session.state.param.mode)
+    return pn.Row(play, reset, speed, visible=live)
+
+
+def status(session: AppSession) -> pn.Column:
+    """Return the message alert (visible only when something is wrong) and the summary of the plots.
+
+    No busy spinner: a run takes milliseconds, and toggling an indicator's visibility makes the browser lay
+    the whole page out again, which costs more than the run.
+    """
+    alert = pn.pane.Alert(session.param.message, alert_type="danger", sizing_mode="stretch_width",
+                          visible=session.param.message.rx.bool())
+    summary = pn.pane.Markdown(session.param.summary, sizing_mode="stretch_width", margin=(0, 10),
+                               styles={"font-size": "0.9em"})
+    return pn.Column(alert, summary, sizing_mode="stretch_width")
+
+
+def download(session: AppSession) -> pn.widgets.FileDownload:
+    """Return the button that downloads what the plots show as CSV."""
+    return pn.widgets.FileDownload(callback=lambda: io.StringIO(session.csv()), filename="slosh_history.csv",
+                                   label="Download CSV", color="primary", width=150)
+
+
+def simulation_view(session: AppSession) -> pn.Column:
+    """Return the live view: controls on top, time histories left, phase portraits right."""
+    mode = pn.widgets.RadioButtonGroup.from_param(session.state.param.mode, color="primary",
+                                                  variant="outline")
+    histories = pn.pane.Bokeh(time_histories(session.source), sizing_mode="stretch_width", min_width=400)
+    phases = pn.Column(pn.pane.Markdown("**Nonplanar modes: phase portraits**", margin=(0, 10)),
+                       pn.pane.Bokeh(phase_portraits(session.source)), width=360)
+    return pn.Column(
+        pn.Row(mode, transport(session), pn.layout.HSpacer(), download(session), sizing_mode="stretch_width"),
+        status(session),
+        pn.Row(histories, phases, sizing_mode="stretch_width"),
+        sizing_mode="stretch_width",
+    )
