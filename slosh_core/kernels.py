@@ -31,7 +31,7 @@ from .params import SystemParams
 STATUS = {0: "ok", 1: "the state stopped being finite", 2: "the mass matrix M(P) stopped being positive definite",
           3: "a coordinate exceeded the amplitude bound"}
 
-KERNEL_VERSION = "2"
+KERNEL_VERSION = "3"
 
 
 def structure_key(params: SystemParams) -> tuple:
@@ -384,7 +384,9 @@ def rk4_lanes(y, t0, c, dt, n_steps, bound, record_every, out, tail_start, amp_m
                 t_stop[b] = t
                 break
             for i in range({n2}):
-                yb[i] = nxt[i]
+                # flush values below 1e-150 to zero: a decaying mode would otherwise sink into subnormal
+                # numbers, which cost ~30 % of the speed, for a change far below round-off of any O(1) state
+                yb[i] = nxt[i] if abs(nxt[i]) > 1e-150 else 0.0
             t_good = t
             if record_every > 0 and step % record_every == 0:
                 r = step // record_every
