@@ -6,8 +6,10 @@ Panel, HoloViews or Bokeh.
 
 from .equations import Model, ModelError, build_model, energy, mass_matrix
 from .integrate import IntegrationError, SimulationResult, simulate
+from .jobs import Cancelled, CancelToken
 from .linear import LinearFrequencies, linear_frequencies
 from .params import DEFAULT_MODES, PRESETS, SystemParams, preset
+from .sweep import SweepResult, SweepResults, sweep, sweep_many
 
 MODEL_VERSION = "1"
 """Changes whenever the numerics change, so that cached results of an older model are not reused."""
@@ -28,4 +30,10 @@ __all__ = [
     "mass_matrix",
     "preset",
     "simulate",
+    "sweep",
+    "sweep_many",
+    "SweepResult",
+    "SweepResults",
+    "CancelToken",
+    "Cancelled",
 ]
