@@ -20,6 +20,7 @@ from . import figures
 from .integrate import SimulationResult, simulate
 from .linear import linear_frequencies
 from .params import preset
+from .sweep import fig11_params, frequency_grid, sweep_many
 
 SEEDS = {"q2": 0.01, "q5": 0.001}
 """Initial nonplanar seeds of the paper's examples 1 and 2."""
@@ -150,6 +151,127 @@ def phase_section(report: Report, t_end: float) -> None:
                "RK4, fourth order")
 
 
+def _sweep_csv(path: Path, results) -> Path:
+    """Write every row of a list of SweepResults (with the configuration's label columns) to CSV."""
+    header = ["baffle", "zeta_x", "direction", "nu_x", "X", "q1", "q2", "q3", "q4", "q5", "eta", "r2", "r5", "planar"]
+    cols = {h: [] for h in header}
+    for res in results:
+        for direction, sw in res.items():
+            for row in sw.rows():
+                cols["baffle"].append(int(res.params.baffle))
+                cols["zeta_x"].append(res.params.zeta_x)
+                cols["direction"].append(direction)
+                for h in header[3:]:
+                    cols[h].append(row[h])
+    return write_csv(path, header, [cols[h] for h in header])
+
+
+def _label(p) -> str:
+    return f"{'baffle' if p.baffle else 'no baffle'}, ζ_x = {p.zeta_x:g}"
+
+
+def fig11_section(report: Report, fast: bool) -> None:
+    """Fig. 11: System B amplitude–frequency curves of X, q1, q2; baffle on/off × small/large damper."""
+    grid = frequency_grid(0.50, 1.30, 0.02 if fast else 0.01)
+    t_per = 1000.0 if fast else 2500.0
+    results = sweep_many(fig11_params(), grid, "both", t_per=t_per, dt=0.5)
+    report.file(_sweep_csv(report.out / "fig11_system_b.csv", results))
+    styles = {(False, 0.098): "tab:red", (False, 0.15): "tab:orange", (True, 0.098): "tab:blue",
+              (True, 0.15): "tab:cyan"}
+    panels = []
+    for name in ("X", "q1", "q2"):
+        lines = []
+        for res in results:
+            color = styles[(res.params.baffle, res.params.zeta_x)]
+            for direction, ls in (("up", "-"), ("down", "--")):
+                sw = res[direction]
+                lines.append((f"{_label(res.params)}, {direction}" if name == "X" else "", sw.nu_x,
+                              sw.amplitude[name], {"color": color, "ls": ls}))
+        panels.append((f"max |{name}| / d", lines))
+    report.file(figures.save_curves(panels, report.out / "fig11_system_b.png",
+                                    f"Fig. 11: System B, E_ex = 0.010, t_per = {t_per:g}, dt = 0.5 (solid up, dashed down)",
+                                    "ν_x"))
+    by = {(r.params.baffle, r.params.zeta_x): r for r in results}
+
+    def peak(r, name):
+        return max(np.nanmax(r[d].amplitude[name]) for d in r)
+
+    def nonplanar(r):
+        return sum(int(np.sum(~r[d].planar & r[d].ok)) for d in r)
+
+    nu1 = preset("B").nu1
+    for z in (0.098, 0.15):
+        off, on = by[(False, z)], by[(True, z)]
+        q1_off, q1_on = peak(off, "q1"), peak(on, "q1")
+        np_off, np_on = nonplanar(off), nonplanar(on)
+        report.add(f"Fig. 11 (ζ_x = {z:g}): baffle suppresses sloshing and nonplanar motion", "true",
+                   str(q1_on < q1_off and np_on <= np_off).lower(),
+                   f"peak q1 {q1_off:.4f} → {q1_on:.4f}; nonplanar rows {np_off} → {np_on}", "up and down sweeps")
+        k = int(np.argmin(np.abs(off["up"].nu_x - nu1)))
+        x_off, x_on = off["up"].amplitude["X"][k], on["up"].amplitude["X"][k]
+        report.add(f"Fig. 11 (ζ_x = {z:g}): baffle amplifies X near ν1 = {nu1:g}", "true",
+                   str(bool(x_on > x_off)).lower(), f"X at ν_x = {off['up'].nu_x[k]:.2f}: {x_off:.4f} → {x_on:.4f}",
+                   "w = 1.35 cm, D = 1.50 cm")
+    for baffle in (False, True):
+        small, large = by[(baffle, 0.098)], by[(baffle, 0.15)]
+        ok = peak(large, "X") < peak(small, "X") and peak(large, "q1") < peak(small, "q1")
+        report.add(f"Fig. 11 ({'baffle' if baffle else 'no baffle'}): the damper suppresses X and sloshing", "true",
+                   str(ok).lower(), f"peak X {peak(small, 'X'):.4f} → {peak(large, 'X'):.4f}; "
+                   f"peak q1 {peak(small, 'q1'):.4f} → {peak(large, 'q1'):.4f}", "ζ_x 0.098 → 0.15")
+    by_baffle = peak(by[(True, 0.098)], "q1") / peak(by[(False, 0.098)], "q1")
+    by_damper = peak(by[(False, 0.15)], "q1") / peak(by[(False, 0.098)], "q1")
+    report.add("Fig. 11: baffle suppresses sloshing more than the damper", "true", str(bool(by_baffle < by_damper)).lower(),
+               f"peak q1 ratio: baffle {by_baffle:.3f}, large damper {by_damper:.3f}", "relative to no baffle, ζ_x = 0.098")
+
+
+def osmosis_section(report: Report, fast: bool) -> None:
+    """Damping osmosis beyond the paper: peak X and q1 of System B over baffle width and depth."""
+    widths = np.linspace(0.05, 0.9, 5 if fast else 18)
+    depths = np.linspace(0.0, 0.6, 3 if fast else 7)
+    grid = frequency_grid(0.55, 1.15, 0.03 if fast else 0.01)
+    t_per = 800.0 if fast else 2500.0
+    base = preset("B")
+    k1 = int(np.argmin(np.abs(grid - base.nu1)))
+    text = [f"System B, ζ_x = 0.098, E_ex = 0.010, up sweeps ν_x = {grid[0]:.2f} … {grid[-1]:.2f} "
+            f"(step {grid[1] - grid[0]:.2f}, t_per = {t_per:g}); w/a = {widths[0]:.2f} … {widths[-1]:.2f}, "
+            f"D/a = {depths[0]:.2f} … {depths[-1]:.2f}.", ""]
+    for formula in ("paper", "handbook"):
+        plist = [base.replace(baffle=True, baffle_formula=formula, baffle_w=w * base.a, baffle_D=D * base.a)
+                 for D in depths for w in widths]
+        results = sweep_many(plist, grid, "up", t_per=t_per, dt=0.5)
+        shape = (len(depths), len(widths))
+        peak_x = np.array([np.nanmax(r["up"].amplitude["X"]) for r in results]).reshape(shape)
+        peak_q1 = np.array([np.nanmax(r["up"].amplitude["q1"]) for r in results]).reshape(shape)
+        x_nu1 = np.array([r["up"].amplitude["X"][k1] for r in results]).reshape(shape)
+        best = widths[np.argmin(peak_x, axis=1)]
+        for name, z in (("X", peak_x), ("q1", peak_q1)):
+            report.file(figures.save_map(widths, depths, z, report.out / f"osmosis_{formula}_{name}.png",
+                                         f"System B, ζ_x = 0.098: peak |{name}|/d over ν_x ({formula} formula)",
+                                         "w/a", "D/a", marks=(best, depths) if name == "X" else None))
+        w_col, d_col = np.meshgrid(widths, depths)
+        report.file(write_csv(report.out / f"osmosis_{formula}.csv",
+                              ["w_over_a", "D_over_a", "peak_X", "peak_q1", "X_at_nu1"],
+                              [w_col.ravel(), d_col.ravel(), peak_x.ravel(), peak_q1.ravel(), x_nu1.ravel()]))
+        interior = [(D, w) for D, w in zip(depths, best) if widths[0] < w < widths[-1]]
+        q1_monotone = bool(np.all(np.diff(peak_q1, axis=1) <= 1e-9))
+        x1_monotone = bool(np.all(np.diff(x_nu1, axis=1) >= -1e-9))
+        text.append(
+            f"- **{formula} formula.** Width minimizing the peak X: "
+            + ", ".join(f"w/a = {w:.2f} (D/a = {D:.2f})" for D, w in zip(depths, best)) + ". "
+            + (f"The optimum is interior (a moderate width) at {len(interior)} of {len(depths)} depths. "
+               if interior else "The optimum sits at the edge of the width range at every depth. ")
+            + f"Peak q1 {'falls' if q1_monotone else 'does not always fall'} with width at every depth; "
+            f"X at ν_x = {grid[k1]:.2f} ≈ ν1 {'rises' if x1_monotone else 'does not always rise'} with width "
+            f"(from {x_nu1[0, 0]:.4f} to {x_nu1[0, -1]:.4f} at D/a = {depths[0]:.2f})."
+        )
+    text += ["", "The ring damps the liquid directly, so the sloshing peak falls as the ring widens or rises towards the "
+             "surface. X near ν1 is held down by the liquid acting as a dynamic absorber; damping the liquid removes "
+             "that antiresonance, which is the amplification of X the paper reports. Whether the structure's peak "
+             "over frequency has a minimum at a moderate width (\"not the wider the better\") is read off the maps "
+             "and the optima listed above."]
+    report.sections.append(("Damping osmosis: peak amplitudes over baffle width and depth", "\n".join(text)))
+
+
 def write_report(report: Report) -> Path:
     """Write ``REPORT.md`` (table, sections, file list) into the output folder."""
     lines = ["# Reproduction report", "",
@@ -181,6 +303,8 @@ def reproduce(out: str | Path = "reproduction", fast: bool = False,
         ("linear frequencies", lambda: linear_section(report)),
         ("Figs. 2-4 time histories", lambda: examples_section(report, t_end)),
         ("Figs. 5-8 phase portraits", lambda: phase_section(report, t_end)),
+        ("Fig. 11 System B sweeps", lambda: fig11_section(report, fast)),
+        ("damping osmosis map", lambda: osmosis_section(report, fast)),
     ]
     for i, (name, run) in enumerate(stages):
         if progress:

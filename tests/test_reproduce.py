@@ -9,6 +9,7 @@ from slosh_core.cli import main
 EXPECTED = [
     "fig2_example1.png", "fig2_example1.csv", "fig3_example2.png", "fig4_example3.png",
     "fig5_phase_q2.png", "fig6_phase_q5.png", "fig7a_step_sizes_q2.png", "fig8a_step_sizes_q5.png",
+    "fig11_system_b.png", "fig11_system_b.csv", "osmosis_paper_X.png", "osmosis_handbook_q1.png", "osmosis_paper.csv",
 ]
 
 
@@ -30,7 +31,10 @@ def test_every_figure_written(reproduction):
 def test_report_table_filled(reproduction):
     text = (reproduction / "REPORT.md").read_text()
     rows = [line for line in text.splitlines() if line.startswith("| ") and not line.startswith("| quantity")]
-    assert len(rows) >= 13
+    assert len(rows) >= 20
+    # every Fig. 11 claim is answered with a measured true/false
+    claims = [r for r in rows if r.startswith("| Fig. 11")]
+    assert len(claims) == 7 and all(re.search(r"\| (true|false) \|", r) for r in claims)
     for row in rows:
         cells = [c.strip() for c in re.split(r"(?<!\\)\|", row.strip()[1:-1])]
         assert len(cells) == 5 and cells[0] and cells[1] and cells[2], row
