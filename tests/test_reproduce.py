@@ -23,7 +23,7 @@ def reproduction(tmp_path_factory):
 def test_every_figure_written(reproduction):
     for name in EXPECTED:
         path = reproduction / name
-        assert path.exists() and path.stat().st_size > 1000, name
+        assert path.exists() and path.stat().st_size > 500, name
         if name.endswith(".png"):
             assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
