@@ -1,6 +1,7 @@
 """slosh_core: nonlinear dynamics of a liquid-filled tank on a spring–damper mass (liquid–spacecraft system).
 
-Pipeline: parameters → modes → coefficients → equations → integrators → analyses. Nothing here imports
+Sweeps: ``from slosh_core.sweep import sweep`` (the name ``slosh_core.sweep`` is the module, so the
+function is not re-exported here). Pipeline: parameters → modes → coefficients → equations → integrators → analyses. Nothing here imports
 Panel, HoloViews or Bokeh.
 """
 
@@ -9,7 +10,7 @@ from .integrate import IntegrationError, SimulationResult, simulate
 from .jobs import Cancelled, CancelToken
 from .linear import LinearFrequencies, linear_frequencies
 from .params import DEFAULT_MODES, PRESETS, SystemParams, preset
-from .sweep import SweepResult, SweepResults, sweep, sweep_many
+from .sweep import SweepResult, SweepResults, sweep_many
 
 MODEL_VERSION = "1"
 """Changes whenever the numerics change, so that cached results of an older model are not reused."""
@@ -30,7 +31,6 @@ __all__ = [
     "mass_matrix",
     "preset",
     "simulate",
-    "sweep",
     "sweep_many",
     "SweepResult",
     "SweepResults",
