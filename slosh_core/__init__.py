@@ -1,8 +1,8 @@
 """slosh_core: nonlinear dynamics of a liquid-filled tank on a spring–damper mass (liquid–spacecraft system).
 
-Sweeps: ``from slosh_core.sweep import sweep`` (the name ``slosh_core.sweep`` is the module, so the
-function is not re-exported here). Pipeline: parameters → modes → coefficients → equations → integrators → analyses. Nothing here imports
-Panel, HoloViews or Bokeh.
+Pipeline: parameters → modes → coefficients → equations → integrators → analyses. Nothing here imports
+Panel, HoloViews or Bokeh. Sweeps: ``from slosh_core.sweep import sweep`` (the name ``slosh_core.sweep`` is
+the module, so the function is not re-exported here).
 """
 
 from .equations import Model, ModelError, build_model, energy, mass_matrix

@@ -1,0 +1,111 @@
+"""Pseudo-arclength continuation: folds passed both ways on one curve, located points, branch switching."""
+
+import numpy as np
+import pytest
+
+from slosh_core import preset
+from slosh_core.bifurcation import _special
+from slosh_core.continuation import Continuation, ContinuationOptions, branch_switch, classify
+from slosh_core.periodic import CancelledError, PeriodMap, newton
+
+
+@pytest.fixture(scope="module")
+def folded():
+    """System B without baffle at E_ex = 0.010 (tiny damping): the planar response folds twice near ν_a.
+
+    There is no fold in System A at E_ex = 0.010; B's light damping gives one in the presets."""
+    p = preset("B", E_ex=0.01)
+    pm = PeriodMap(p)
+    out = {}
+    for name, (a, b, direction) in {"up": (0.61, 0.635, 1.0), "down": (0.635, 0.61, -1.0)}.items():
+        c = Continuation(pm, planar=True, par="nu", fixed=0.01)
+        pts = c.run(c.start(None, a, direction=direction), min(a, b), max(a, b))
+        assert c.end_reason == "range" and pts[-1].nu_x == pytest.approx(b, abs=1e-12)
+        out[name] = (c, pts, _special(c, pts, "planar"))
+    return pm, out
+
+
+def test_continuation_passes_two_folds_and_comes_back_on_the_same_curve(folded):
+    pm, runs = folded
+    folds = {name: sorted(sp.nu_x for sp in special if sp.kind == "fold") for name, (_, _, special) in runs.items()}
+    assert len(folds["up"]) == 2
+    np.testing.assert_allclose(folds["up"], folds["down"], atol=1e-6)
+    lo, hi = folds["up"]
+    assert 0.621 < lo < hi < 0.626
+    # three planar responses between the folds: one per sheet, the same from both directions
+    nu = 0.5 * (lo + hi)
+    found = {}
+    for name, (_, pts, special) in runs.items():
+        cuts = sorted(sp.index for sp in special if sp.kind == "fold")
+        sheets = [pts[: cuts[0] + 1], pts[cuts[0] + 1: cuts[1] + 1], pts[cuts[1] + 1:]]
+        amps = []
+        for sheet in sheets:
+            seed = min(sheet, key=lambda p: abs(p.nu_x - nu))
+            y, lin, _, _ = newton(pm, seed.y, nu, 0.01)
+            amps.append((lin.amp_max[1], pm.split_multipliers(lin.jac)[0]))
+        found[name] = sorted(amps, key=lambda a: a[0])
+    for (a_up, mu_up), (a_dn, mu_dn) in zip(found["up"], found["down"]):
+        assert a_up == pytest.approx(a_dn, abs=1e-9)
+        np.testing.assert_allclose(mu_up, mu_dn, atol=1e-7)
+    q1 = [a for a, _ in found["up"]]
+    assert q1[0] < q1[1] - 1e-3 and q1[1] < q1[2] - 1e-3
+    (_, low), (_, middle), (_, high) = found["up"]
+    assert abs(low[0]) < 1.0  # the small-amplitude sheet is stable in-plane
+    assert abs(middle[0].imag) < 1e-12 and middle[0].real > 1.0  # the middle sheet is a saddle
+    assert abs(high[0].imag) > 0.5 and abs(high[0]) > 1.0  # past a planar torus (Neimark-Sacker) point
+
+
+def test_special_points_are_bracketed_and_classified(folded):
+    _, runs = folded
+    _, _, special = runs["up"]
+    for sp in special:
+        lo, hi = sp.interval
+        assert lo <= sp.nu_x <= hi and hi - lo < 1e-5
+        assert abs(abs(sp.multiplier) - 1.0) < 1e-4
+    kinds = [(sp.kind, sp.block) for sp in special]
+    assert kinds.count(("fold", "planar")) == 2 and ("neimark_sacker", "planar") in kinds
+    assert classify(1.0 + 0j, symmetric=True) == "pitchfork"
+    assert classify(-1.0 + 0j) == "period_doubling" and classify(np.exp(0.5j)) == "neimark_sacker"
+
+
+def test_branch_switching_leaves_the_planar_subspace_along_the_critical_eigenvector():
+    p = preset("A", E_ex=0.01)
+    pm = PeriodMap(p)
+    c = Continuation(pm, planar=True, par="nu", fixed=0.01)
+    pts = c.run(c.start(None, 0.85), 0.85, 0.87)
+    (sp,) = [s for s in _special(c, pts, "planar") if s.kind == "pitchfork"]
+    full, first, e = branch_switch(c, sp.point)
+    eps = c.options.switch_amplitude
+    assert e[pm.planar].tolist() == [0.0] * pm.planar.size
+    assert float(e @ first.y) == pytest.approx(eps, abs=1e-12)
+    assert np.linalg.norm(first.y[pm.nonplanar]) == pytest.approx(eps, rel=0.05)
+    assert abs(first.nu_x - sp.nu_x) < 1e-3 and first.nu_x > sp.nu_x  # supercritical: into the unstable side
+    assert first.tests["all"] < 0  # the small swirl is stable
+
+
+def test_cancel_token_stops_a_continuation():
+    class Token:
+        cancelled = False
+
+    token = Token()
+    pm = PeriodMap(preset("A", E_ex=0.01))
+    c = Continuation(pm, planar=True, par="nu", fixed=0.01, cancel=token)
+    first = c.start(None, 0.8)
+    seen = []
+
+    def progress(p):
+        seen.append(p)
+        token.cancelled = len(seen) >= 3
+
+    with pytest.raises(CancelledError, match="cancel"):
+        c.run(first, 0.8, 1.0, progress=progress)
+    assert len(seen) == 3 and seen == sorted(seen)
+
+
+def test_options_are_validated():
+    with pytest.raises(ValueError, match="ds_min <= ds <= ds_max"):
+        ContinuationOptions(ds=1.0, ds_max=0.1)
+    with pytest.raises(ValueError, match="dp_max"):
+        ContinuationOptions(dp_max=0.0)
+    with pytest.raises(ValueError, match="par"):
+        Continuation(PeriodMap(preset("A")), par="h")
