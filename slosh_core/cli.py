@@ -175,7 +175,7 @@ def cmd_reproduce(args) -> int:
         if not args.json:
             print(f"[{done}/{total}] {message}", file=sys.stderr)
 
-    report = reproduce(args.out, fast=args.fast, progress=progress)
+    report = reproduce(args.out, fast=args.fast, progress=progress, report_path=args.report)
     payload = {"out": str(report.out), "files": [str(p) for p in report.files], "rows": len(report.rows),
                "timings": report.timings}
     _emit(args, payload, f"wrote {len(report.files)} files and REPORT.md to {report.out}")
@@ -208,6 +208,7 @@ def build_parser() -> argparse.ArgumentParser:
                         description="regenerate the paper's figures (PNG + CSV) and the comparison report REPORT.md")
     sp.add_argument("--out", default="reproduction", help="output folder (default ./reproduction)")
     sp.add_argument("--fast", action="store_true", help="coarser grids and shorter runs (CI smoke test)")
+    sp.add_argument("--report", default=None, metavar="FILE", help="where to write the report (default OUT/REPORT.md)")
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.set_defaults(func=cmd_reproduce)
     cli_sweep.register(command)

@@ -9,6 +9,8 @@ table ``quantity | paper | ours | difference | note``. ``fast=True`` uses coarse
 from __future__ import annotations
 
 import csv
+import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -17,10 +19,15 @@ from pathlib import Path
 import numpy as np
 
 from . import figures
+from .bifurcation import bifurcation_points, bifurcation_set
 from .integrate import SimulationResult, simulate
 from .linear import linear_frequencies
 from .params import preset
-from .sweep import fig11_params, frequency_grid, sweep_many
+from .sweep import fig11_params, frequency_grid, sweep, sweep_many
+
+PAPER_POINTS = (0.8875, 0.9505)
+"""The paper's synchronous Hopf bifurcation frequencies of System A at E_ex = 0.010."""
+PAPER_E_MIN = 0.0087
 
 SEEDS = {"q2": 0.01, "q5": 0.001}
 """Initial nonplanar seeds of the paper's examples 1 and 2."""
@@ -272,8 +279,157 @@ def osmosis_section(report: Report, fast: bool) -> None:
     report.sections.append(("Damping osmosis: peak amplitudes over baffle width and depth", "\n".join(text)))
 
 
-def write_report(report: Report) -> Path:
-    """Write ``REPORT.md`` (table, sections, file list) into the output folder."""
+def _pitchforks(diagram) -> list:
+    return [p for p in diagram.points if p.block == "nonplanar"]
+
+
+def _interval_text(intervals) -> str:
+    return ", ".join(f"{lo:.4f}–{hi:.4f}" for lo, hi in intervals) or "none"
+
+
+def _sweep_onsets(results) -> dict[str, float]:
+    """First nonplanar ν_x in sweep order, per direction (NaN if the sweep stays planar)."""
+    out = {}
+    for direction, sw in results.items():
+        nonplanar = sw.nu_x[~sw.planar & sw.ok]
+        out[direction] = float(nonplanar[0]) if len(nonplanar) else float("nan")
+    return out
+
+
+def track_section(report: Report, fast: bool) -> None:
+    """Fig. 9: the bifurcation track r2, r5 vs ν_x at E_ex = 0.010 from continuation, confirmed by sweeps."""
+    p = preset("A", E_ex=0.010)
+    diagram = bifurcation_points(p, 0.80, 1.06)
+    grid = frequency_grid(0.80, 1.06, 0.01 if fast else 0.005)
+    sweeps = sweep(p, grid, "both", t_per=1000.0 if fast else 2500.0, dt=0.1)
+    lines_r2, lines_r5 = [], []
+    for k, sb in enumerate(diagram.swirl_branches):
+        for stable, ls in ((True, "-"), (False, ":")):
+            mask = sb.stable == stable
+            r2 = np.where(mask, sb.r2, np.nan)
+            r5 = np.where(mask, sb.r5, np.nan)
+            label = f"swirl branch {k + 1}, {'stable' if stable else 'unstable'}"
+            lines_r2.append((label, sb.nu_x, r2, {"color": "tab:blue", "ls": ls}))
+            lines_r5.append(("", sb.nu_x, r5, {"color": "tab:blue", "ls": ls}))
+    for direction, marker in (("up", "^"), ("down", "v")):
+        sw = sweeps[direction]
+        style = {"color": "tab:red", "ls": "none", "marker": marker, "ms": 3}
+        lines_r2.append((f"sweep {direction}", sw.nu_x, sw.r2, style))
+        lines_r5.append(("", sw.nu_x, sw.r5, style))
+    report.file(figures.save_curves([("r2 / d", lines_r2), ("r5 / d", lines_r5)], report.out / "fig9_track.png",
+                                    "Fig. 9: System A, E_ex = 0.010 — swirl branches (continuation) and sweeps", "ν_x"))
+    cols = [[], [], [], [], []]
+    for k, sb in enumerate(diagram.swirl_branches):
+        for nu, r2, r5, st in zip(sb.nu_x, sb.r2, sb.r5, sb.stable):
+            for c, v in zip(cols, (k + 1, nu, r2, r5, int(st))):
+                c.append(v)
+    report.file(write_csv(report.out / "fig9_track_continuation.csv", ["branch", "nu_x", "r2", "r5", "stable"], cols))
+    report.file(_sweep_csv(report.out / "fig9_track_sweeps.csv", [sweeps]))
+    forks = _pitchforks(diagram)
+    for paper_nu, crit, sp in zip(PAPER_POINTS, ("supercritical", "subcritical"), forks):
+        note = sp.note or ""
+        report.add(f"bifurcation ν_x at E_ex = 0.010 (System A), {'lower' if paper_nu < 0.9 else 'upper'}",
+                   f"{paper_nu:.4f} ({crit})", f"{sp.nu_x:.4f} ({sp.criticality or 'undetermined'})",
+                   f"{sp.nu_x - paper_nu:+.4f}", f"{sp.kind}, multiplier {sp.multiplier:.3f}; {note}"[:200])
+    report.add("unstable planar interval at E_ex = 0.010 (System A)", "0.8875–0.9505",
+               _interval_text(diagram.unstable_intervals), "", "Floquet, nonplanar block")
+    if diagram.hysteresis_intervals:
+        report.add("hysteresis (stable swirl and stable planar coexist)", "above 0.9505 (subcritical)",
+                   _interval_text(diagram.hysteresis_intervals), "", "between a pitchfork and a swirl fold")
+    onsets = _sweep_onsets(sweeps)
+    report.add("onset of nonplanar motion, up sweep", "0.8875", f"{onsets['up']:.3f}",
+               f"{onsets['up'] - PAPER_POINTS[0]:+.3f}", f"sweep step {grid[1] - grid[0]:.3f}")
+    report.add("onset of nonplanar motion, down sweep", "0.9505", f"{onsets['down']:.3f}",
+               f"{onsets['down'] - PAPER_POINTS[1]:+.3f}", f"sweep step {grid[1] - grid[0]:.3f}")
+    periodic = all(sb.periodic for sb in diagram.swirl_branches)
+    report.sections.append(("Bifurcation track (Fig. 9)", (
+        "The swirl branches come from continuation of the nonplanar periodic orbit born at each "
+        "symmetry-breaking pitchfork; the markers are up/down sweep attractors (mean polar radii). "
+        + ("Every swirl found is periodic." if periodic else
+           "Parts of the swirl are not periodic: " + "; ".join(sb.note for sb in diagram.swirl_branches if sb.note))
+        + (" Notes: " + "; ".join(diagram.notes) if diagram.notes else ""))))
+
+
+def set_section(report: Report, fast: bool) -> dict:
+    """Fig. 10: the bifurcation set in (ν_x, E_ex) and E_min; returns the sets by variant for the analysis."""
+    n = 12 if fast else 30
+    sets = {name: bifurcation_set(preset(name), 0.002, 0.015, n) for name in ("A", "A-h/a=2")}
+    panels = []
+    lines = []
+    for name, color in (("A", "tab:blue"), ("A-h/a=2", "tab:green")):
+        b = sets[name]
+        lines.append((f"ours, {name} (lower)", b.E_ex, b.nu_lo, {"color": color}))
+        lines.append((f"ours, {name} (upper)", b.E_ex, b.nu_hi, {"color": color, "ls": "--"}))
+    lines.append(("paper: band at E_ex = 0.010", np.array([0.010, 0.010]), np.array(PAPER_POINTS),
+                  {"color": "k", "ls": "none", "marker": "o"}))
+    lines.append(("paper: E_min", np.array([PAPER_E_MIN]), np.array([np.mean(PAPER_POINTS)]),
+                  {"color": "k", "ls": "none", "marker": "x"}))
+    panels.append(("ν_x of the boundary", lines))
+    report.file(figures.save_curves(panels, report.out / "fig10_bifurcation_set.png",
+                                    "Fig. 10: boundary of unstable planar response (inside: nonplanar motion)", "E_ex"))
+    for name, b in sets.items():
+        report.file(write_csv(report.out / f"fig10_bifurcation_set_{name.replace('/', '_')}.csv",
+                              ["E_ex", "nu_lo", "nu_hi"], [b.E_ex, b.nu_lo, b.nu_hi]))
+        report.add(f"threshold E_ex for nonplanar motion ({name})", f"{PAPER_E_MIN:g}",
+                   f"{b.E_min:.5f} (at ν_x = {b.nu_min:.4f})", f"× {b.E_min / PAPER_E_MIN:.2f}",
+                   "minimum of the bifurcation set")
+    return sets
+
+
+def _band(params, nu_from=0.80, nu_to=1.08):
+    """Unstable planar intervals of ``params`` (or the reason none could be computed)."""
+    try:
+        return _interval_text(bifurcation_points(params, nu_from, nu_to, swirl=False).unstable_intervals)
+    except (ValueError, RuntimeError) as exc:
+        return f"not computable: {str(exc).splitlines()[0][:160]}"
+
+
+def differences_section(report: Report, sets: dict, fast: bool) -> None:
+    """Test the likely causes of the band difference at E_ex = 0.010; calibrate the excitation scale."""
+    base = preset("A", E_ex=0.010)
+    causes = [
+        ("nm truncation (reference)", base),
+        ("full second-order truncation", base.replace(truncation="full")),
+        ("no surface tension (B0 = ∞)", base.replace(B0=math.inf)),
+        ("h/a = 2 (h = d)", preset("A-h/a=2", E_ex=0.010)),
+        ("7 DOF (Y free, ζ_y = ζ_x)", base.replace(y_free=True)),
+    ]
+    lines = ["Unstable planar intervals of System A at E_ex = 0.010 (paper: 0.8875–0.9505), one candidate cause "
+             "changed at a time:", ""]
+    lines += [f"- {label}: {_band(p)}" for label, p in causes]
+    full_low = preset("A", E_ex=0.005, truncation="full")
+    lines += [f"- nm vs full at E_ex = 0.005 (inside the full expansion's domain): nm {_band(preset('A', E_ex=0.005))}; "
+              f"full {_band(full_low)}"]
+    b = sets["A"]
+    target = PAPER_POINTS[1] - PAPER_POINTS[0]
+    E_band = _width_crossing(b, target)
+    scale_min = PAPER_E_MIN / b.E_min
+    band_text = _band(preset("A", E_ex=E_band)) if math.isfinite(E_band) else "n/a"
+    lines += ["", "**Calibration of the excitation convention (not of any coefficient).** Our "
+              f"E_ex = F/(k d). The paper's threshold 0.0087 corresponds to ours × {scale_min:.2f}; the paper's "
+              f"band width {target:.4f} at its E_ex = 0.010 is reached by ours at E_ex ≈ {E_band:.4f} "
+              f"(× {0.010 / E_band:.2f}), where our band is {band_text}. Were the paper's E_ex scaled by the radius "
+              "(F/(k a) = 2 F/(k d)), the factor would be exactly 2."]
+    report.add("E_ex in our convention giving the paper's band width (calibration of the convention)", "0.010",
+               f"{E_band:.4f}", f"× {0.010 / E_band:.2f}", "labelled calibration; no coefficient changed")
+    report.sections.append(("Why the band differs", "\n".join(lines)))
+
+
+def _width_crossing(bset, target: float) -> float:
+    """Return the E_ex where the outer unstable band of ``bset`` first reaches ``target`` width (linear interpolation)."""
+    width = np.where(np.isfinite(bset.nu_lo), bset.nu_hi - bset.nu_lo, 0.0)
+    above = np.nonzero(width >= target)[0]
+    if not len(above) or above[0] == 0:
+        return float("nan")
+    k = above[0]
+    return float(np.interp(target, width[k - 1:k + 1], bset.E_ex[k - 1:k + 1]))
+
+
+def write_report(report: Report, path: Path | None = None) -> Path:
+    """Write the report (table, sections, figures, file list) to ``path`` (default ``out/REPORT.md``);
+    figure links are relative to the report's folder."""
+    path = report.out / "REPORT.md" if path is None else Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     lines = ["# Reproduction report", "",
              "Generated by `slosh reproduce" + (" --fast" if report.fast else "") + "`. Every number below is "
              "computed by slosh_core from the tank geometry; nothing is fitted to the paper.", "",
@@ -285,16 +441,18 @@ def write_report(report: Report) -> Path:
               for r in report.rows]
     for heading, text in report.sections:
         lines += ["", f"## {heading}", "", text]
+    lines += ["", "## Figures", ""]
+    lines += [f"![{p.stem}]({os.path.relpath(p, path.parent)})" for p in report.files if p.suffix == ".png"]
     lines += ["", "## Files", ""] + [f"- `{p.name}`" for p in report.files]
     lines += ["", "## Timings", ""] + [f"- {k}: {v:.1f} s" for k, v in report.timings.items()]
-    path = report.out / "REPORT.md"
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
 def reproduce(out: str | Path = "reproduction", fast: bool = False,
-              progress: Callable[[int, int, str], None] | None = None) -> Report:
-    """Regenerate every figure into ``out`` and write ``REPORT.md``; return the :class:`Report`."""
+              progress: Callable[[int, int, str], None] | None = None, report_path: str | Path | None = None) -> Report:
+    """Regenerate every figure into ``out`` and write the report (``out/REPORT.md`` unless ``report_path``);
+    return the :class:`Report`."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     report = Report(out=out, fast=fast)
@@ -305,6 +463,9 @@ def reproduce(out: str | Path = "reproduction", fast: bool = False,
         ("Figs. 5-8 phase portraits", lambda: phase_section(report, t_end)),
         ("Fig. 11 System B sweeps", lambda: fig11_section(report, fast)),
         ("damping osmosis map", lambda: osmosis_section(report, fast)),
+        ("Fig. 9 bifurcation track", lambda: track_section(report, fast)),
+        ("Fig. 10 bifurcation set and the differences", lambda: differences_section(report, set_section(report, fast),
+                                                                                    fast)),
     ]
     for i, (name, run) in enumerate(stages):
         if progress:
@@ -314,5 +475,5 @@ def reproduce(out: str | Path = "reproduction", fast: bool = False,
         report.timings[name] = time.perf_counter() - t0
     if progress:
         progress(len(stages), len(stages), "done")
-    write_report(report)
+    write_report(report, report_path)
     return report

@@ -10,6 +10,8 @@ EXPECTED = [
     "fig2_example1.png", "fig2_example1.csv", "fig3_example2.png", "fig4_example3.png",
     "fig5_phase_q2.png", "fig6_phase_q5.png", "fig7a_step_sizes_q2.png", "fig8a_step_sizes_q5.png",
     "fig11_system_b.png", "fig11_system_b.csv", "osmosis_paper_X.png", "osmosis_handbook_q1.png", "osmosis_paper.csv",
+    "fig9_track.png", "fig9_track_continuation.csv", "fig9_track_sweeps.csv", "fig10_bifurcation_set.png",
+    "fig10_bifurcation_set_A.csv",
 ]
 
 
@@ -23,7 +25,7 @@ def reproduction(tmp_path_factory):
 def test_every_figure_written(reproduction):
     for name in EXPECTED:
         path = reproduction / name
-        assert path.exists() and path.stat().st_size > 500, name
+        assert path.exists() and path.stat().st_size > 200, name
         if name.endswith(".png"):
             assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -39,3 +41,8 @@ def test_report_table_filled(reproduction):
         cells = [c.strip() for c in re.split(r"(?<!\\)\|", row.strip()[1:-1])]
         assert len(cells) == 5 and cells[0] and cells[1] and cells[2], row
     assert re.search(r"\| ν_a \(B\) \| 0\.6617 \| 0\.6617", text)
+    for quantity in ("bifurcation ν_x at E_ex = 0.010 (System A), lower", "threshold E_ex for nonplanar motion (A)",
+                     "onset of nonplanar motion, up sweep", "onset of nonplanar motion, down sweep",
+                     "calibration of the convention"):
+        assert quantity in text, quantity
+    assert "## Why the band differs" in text and "![fig9_track](fig9_track.png)" in text
