@@ -44,6 +44,18 @@ def add_param_flags(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--baffle-formula", choices=BAFFLE_FORMULAS, default=None, help="Miles formula variant")
     g.add_argument("--truncation", choices=TRUNCATIONS, default=None, help="nm (default) or full")
     g.add_argument("--y-free", dest="y_free", action="store_true", default=None, help="7 DOF: Y free")
+    g.add_argument("--modes", type=_modes, default=None, metavar="M,N,CS;…",
+                   help="mode set, e.g. '1,1,cos;1,1,sin;0,1,cos;2,1,cos;2,1,sin' (the default); modal damping "
+                        "of added modes defaults to the last given --zeta value")
+
+
+def _modes(text: str) -> tuple:
+    """Parse ``'m,n,cos|sin;…'`` into a mode tuple (argparse type)."""
+    try:
+        modes = tuple((int(m), int(n), cs.strip()) for m, n, cs in (part.split(",") for part in text.split(";") if part))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"modes = {text!r}: expected 'm,n,cos|sin;…'") from exc
+    return modes
 
 
 def params_from_args(args: argparse.Namespace) -> SystemParams:
@@ -55,6 +67,10 @@ def params_from_args(args: argparse.Namespace) -> SystemParams:
             changes[f.name] = value
     base = preset(args.preset)
     zeta = list(base.zeta)
+    modes = getattr(args, "modes", None)
+    if modes is not None:
+        changes["modes"] = modes
+        zeta = (zeta + [zeta[-1]] * len(modes))[: len(modes)]
     for i in range(len(zeta)):
         value = getattr(args, f"zeta{i + 1}", None)
         if value is not None:

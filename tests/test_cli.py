@@ -66,3 +66,11 @@ def test_console_script_runs_as_subprocess():
     proc = subprocess.run([sys.executable, "-m", "slosh_core.cli", "linear", "--E-ex", "abc"],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and "invalid float value" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_mode_set_flag(capsys):
+    code, out, _ = run(capsys, "linear", "--modes", "1,1,cos;1,1,sin;0,1,cos;2,1,cos;2,1,sin;1,2,cos", "--json")
+    nu = json.loads(out)["nu"]
+    assert code == 0 and len(nu) == 6 and nu[5] > nu[2]
+    code, _, err = run(capsys, "linear", "--modes", "1,1,x")
+    assert code == 2 and "mode" in err
