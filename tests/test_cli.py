@@ -66,6 +66,7 @@ def test_console_script_runs_as_subprocess():
     proc = subprocess.run([sys.executable, "-m", "slosh_core.cli", "linear", "--E-ex", "abc"],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and "invalid float value" in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
 
 
 def test_mode_set_flag(capsys):
