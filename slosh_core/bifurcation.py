@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from .arrays import read_only
 from .continuation import (
     BranchPoint,
     Continuation,
@@ -43,12 +44,6 @@ from .periodic import (
 )
 
 Progress = Callable[[int, int, str], None]
-
-
-def _frozen(a) -> np.ndarray:
-    a = np.array(a)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -176,8 +171,8 @@ def _report(progress, done, total, message):
 def _amplitudes(pmap: PeriodMap, pts: list[BranchPoint]) -> dict:
     names = list(pmap.dof_names)
     amp = np.array([p.lin.amp_max for p in pts])
-    out = {name: _frozen(amp[:, i]) for i, name in enumerate(names)}
-    out["eta"] = _frozen(amp[:, len(names)])
+    out = {name: read_only(amp[:, i]) for i, name in enumerate(names)}
+    out["eta"] = read_only(amp[:, len(names)])
     return out
 
 
@@ -297,13 +292,13 @@ def bifurcation_points(params: SystemParams, nu_from: float, nu_to: float, progr
     mu_n = np.array([abs(critical(p.mu_nonplanar)) for p in pts])
     branch = PlanarBranch(
         E_ex=E,
-        nu_x=_frozen([p.nu_x for p in pts]),
+        nu_x=read_only([p.nu_x for p in pts]),
         amplitudes=_amplitudes(pmap, pts),
-        stable_planar=_frozen(mu_p < 1),
-        stable_nonplanar=_frozen(mu_n < 1),
-        stable=_frozen((mu_p < 1) & (mu_n < 1)),
-        max_multiplier_planar=_frozen(mu_p),
-        max_multiplier_nonplanar=_frozen(mu_n),
+        stable_planar=read_only(mu_p < 1),
+        stable_nonplanar=read_only(mu_n < 1),
+        stable=read_only((mu_p < 1) & (mu_n < 1)),
+        max_multiplier_planar=read_only(mu_p),
+        max_multiplier_nonplanar=read_only(mu_n),
     )
     _report(progress, total, total, "done")
     return BifurcationDiagram(params, E, nu_from, nu_to, branch, points, intervals, swirls, hysteresis, pmap.steps,
@@ -386,11 +381,11 @@ def _swirl_branches(planar: Continuation, pts, points, nu_from, nu_to, progress,
         nanv = np.full(len(spts), np.nan)
         swirls.append(SwirlBranch(
             origin=sp.nu_x,
-            nu_x=_frozen([p.nu_x for p in spts]),
-            r2=_frozen(rad[:, i2] if i2 is not None else nanv),
-            r5=_frozen(rad[:, i5] if i5 is not None else nanv),
-            stable=_frozen([p.tests["all"] < 0 for p in spts]),
-            max_multiplier=_frozen([abs(critical(p.mu)) for p in spts]),
+            nu_x=read_only([p.nu_x for p in spts]),
+            r2=read_only(rad[:, i2] if i2 is not None else nanv),
+            r5=read_only(rad[:, i5] if i5 is not None else nanv),
+            stable=read_only([p.tests["all"] < 0 for p in spts]),
+            max_multiplier=read_only([abs(critical(p.mu)) for p in spts]),
             amplitudes=amps,
             points=special,
             end=end,
@@ -891,8 +886,8 @@ def bifurcation_set(params: SystemParams, E_from: float, E_to: float, n: int, pr
     nu_hi = np.array([max(iv[1] for iv in ivs) if ivs else np.nan for ivs in intervals])
     _report(progress, total, total, "done")
     evaluations = batch.evaluations + scan.evaluations + sum(c.evaluations for c in conts)
-    return BifurcationSet(params, _frozen(E_values), tuple(tuple(ivs) for ivs in intervals), _frozen(nu_lo),
-                          _frozen(nu_hi), float(E_min), float(nu_min), nu_from, nu_to, pmap.steps, evaluations,
+    return BifurcationSet(params, read_only(E_values), tuple(tuple(ivs) for ivs in intervals), read_only(nu_lo),
+                          read_only(nu_hi), float(E_min), float(nu_min), nu_from, nu_to, pmap.steps, evaluations,
                           pmap.lane_steps + coarse_map.lane_steps, tuple(notes))
 
 

@@ -16,6 +16,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .arrays import read_only
 from .modes import RADIUS, sampled_modes, wall_value, wave_number
 from .params import Mode, SystemParams
 
@@ -177,10 +178,8 @@ class SloshCoefficients:
 
 
 def frozen_array(a) -> np.ndarray:
-    """Return a read-only float copy of ``a`` (results are shared through caches, so nobody may mutate them)."""
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
+    """Return a read-only float copy of ``a``."""
+    return read_only(a, float)
 
 
 @lru_cache(maxsize=64)

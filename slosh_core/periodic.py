@@ -29,6 +29,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .arrays import read_only
 from .engine import AMPLITUDE_BOUND, integrate_lanes
 from .equations import build_model
 from .kernels import kernel_for, pack
@@ -298,12 +299,6 @@ def sort_multipliers(mu: np.ndarray) -> np.ndarray:
     return mu[order]
 
 
-def _frozen(a) -> np.ndarray:
-    a = np.array(a)
-    a.setflags(write=False)
-    return a
-
-
 @dataclass(frozen=True)
 class PeriodicOrbit:
     """A periodic response of period ``T = 2π/ν_x`` and its Floquet multipliers.
@@ -368,12 +363,12 @@ def orbit_from(pmap: PeriodMap, y: np.ndarray, nu: float, E: float, lin: Lineari
     return PeriodicOrbit(
         params=pmap.params.replace(nu_x=float(nu), E_ex=float(E)),
         nu_x=float(nu),
-        y0=_frozen(pmap.to_physical(y, nu)),
+        y0=read_only(pmap.to_physical(y, nu)),
         amplitudes=amplitudes,
         radii=radii,
-        multipliers=_frozen(mu_all),
-        multipliers_planar=_frozen(mu_p),
-        multipliers_nonplanar=_frozen(mu_n),
+        multipliers=read_only(mu_all),
+        multipliers_planar=read_only(mu_p),
+        multipliers_nonplanar=read_only(mu_n),
         planar=planar,
         stable=bool(np.all(np.abs(mu_all) < 1)),
         stable_planar=stable_p,
@@ -382,7 +377,7 @@ def orbit_from(pmap: PeriodMap, y: np.ndarray, nu: float, E: float, lin: Lineari
         residual=float(residual),
         steps_per_period=pmap.steps,
         dof_names=tuple(pmap.dof_names),
-        monodromy=_frozen(mono),
+        monodromy=read_only(mono),
     )
 
 

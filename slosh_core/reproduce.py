@@ -330,7 +330,8 @@ def track_section(report: Report, fast: bool) -> None:
         note = sp.note or ""
         report.add(f"bifurcation ν_x at E_ex = 0.010 (System A), {'lower' if paper_nu < 0.9 else 'upper'}",
                    f"{paper_nu:.4f} ({crit})", f"{sp.nu_x:.4f} ({sp.criticality or 'undetermined'})",
-                   f"{sp.nu_x - paper_nu:+.4f}", f"{sp.kind}, multiplier {sp.multiplier:.3f}" + (f"; {note}" if note else ""))
+                   f"{sp.nu_x - paper_nu:+.4f}",
+                   f"{sp.kind}, multiplier {sp.multiplier:.3f}" + (f"; {note}" if note else ""))
     report.add("unstable planar interval at E_ex = 0.010 (System A)", "0.8875–0.9505",
                _interval_text(diagram.unstable_intervals), "", "Floquet, nonplanar block")
     if diagram.hysteresis_intervals:

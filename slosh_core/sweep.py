@@ -65,6 +65,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .arrays import read_only
 from .cache import Cache, make_key, resolve_cache
 from .engine import AMPLITUDE_BOUND, coefficient_matrix, integrate_lanes, with_frequency
 from .equations import build_model
@@ -169,12 +170,6 @@ def _directions(direction: str) -> tuple[str, ...]:
 
 
 # ------------------------------------------------------------------------------------------------ results
-
-
-def _frozen(a) -> np.ndarray:
-    a = np.array(a)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -629,11 +624,11 @@ class _Counter:
 def _result(lane: _Lane, s: SweepSettings, planar_rtol: float) -> SweepResult:
     names = lane.dof_names
     ok = lane.status == 0
-    amplitude = {name: _frozen(lane.amp[:, i]) for i, name in enumerate(names)}
-    amplitude["eta"] = _frozen(lane.amp[:, len(names)])
+    amplitude = {name: read_only(lane.amp[:, i]) for i, name in enumerate(names)}
+    amplitude["eta"] = read_only(lane.amp[:, len(names)])
 
     def radius(name):
-        return _frozen(lane.rad[:, names.index(name)] if name in names else np.full(len(lane.grid), np.nan))
+        return read_only(lane.rad[:, names.index(name)] if name in names else np.full(len(lane.grid), np.nan))
 
     if "q2" in names and "q1" in names:
         q1, q2 = lane.amp[:, names.index("q1")], lane.amp[:, names.index("q2")]
@@ -643,10 +638,10 @@ def _result(lane: _Lane, s: SweepSettings, planar_rtol: float) -> SweepResult:
         nonplanar = np.zeros(len(lane.grid), dtype=bool)
     messages = tuple("" if code == 0 else _stop_message(lane, k, s) for k, code in enumerate(lane.status))
     return SweepResult(
-        params=lane.params, direction=lane.direction, nu_x=_frozen(lane.grid), amplitude=amplitude,
-        r2=radius("q2"), r5=radius("q5"), planar=_frozen(ok & ~nonplanar), status=_frozen(lane.status),
+        params=lane.params, direction=lane.direction, nu_x=read_only(lane.grid), amplitude=amplitude,
+        r2=radius("q2"), r5=radius("q5"), planar=read_only(ok & ~nonplanar), status=read_only(lane.status),
         messages=messages, t_per=s.t_per, dt=s.dt, seed=s.seed, tail_fraction=s.tail_fraction,
-        final_state=_frozen(lane.y), t_final=float(lane.t))
+        final_state=read_only(lane.y), t_final=float(lane.t))
 
 
 def _load(store: Cache, lane: _Lane, final: bool) -> bool:
