@@ -96,3 +96,21 @@ def save_map(x: np.ndarray, y: np.ndarray, z: np.ndarray, path: Path, title: str
     fig.savefig(path, dpi=80)
     plt.close(fig)
     return path
+
+
+def save_parameter_plane(curves: list[tuple[str, np.ndarray, np.ndarray, dict]], path: Path, title: str,
+                         xlabel: str, ylabel: str) -> Path:
+    """Write curves ``(label, x, y, style)`` in a parameter plane (legend below the axes) to ``path``."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    for label, x, y, style in curves:
+        ax.plot(x, y, label=label, **({"lw": 1.2} | style))
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.14))
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path

@@ -355,19 +355,23 @@ def set_section(report: Report, fast: bool) -> dict:
     """Fig. 10: the bifurcation set in (ν_x, E_ex) and E_min; returns the sets by variant for the analysis."""
     n = 12 if fast else 30
     sets = {name: bifurcation_set(preset(name), 0.002, 0.015, n) for name in ("A", "A-h/a=2")}
-    panels = []
-    lines = []
+    curves = []
     for name, color in (("A", "tab:blue"), ("A-h/a=2", "tab:green")):
         b = sets[name]
-        lines.append((f"ours, {name} (lower)", b.E_ex, b.nu_lo, {"color": color}))
-        lines.append((f"ours, {name} (upper)", b.E_ex, b.nu_hi, {"color": color, "ls": "--"}))
-    lines.append(("paper: band at E_ex = 0.010", np.array([0.010, 0.010]), np.array(PAPER_POINTS),
-                  {"color": "k", "ls": "none", "marker": "o"}))
-    lines.append(("paper: E_min", np.array([PAPER_E_MIN]), np.array([np.mean(PAPER_POINTS)]),
-                  {"color": "k", "ls": "none", "marker": "x"}))
-    panels.append(("ν_x of the boundary", lines))
-    report.file(figures.save_curves(panels, report.out / "fig10_bifurcation_set.png",
-                                    "Fig. 10: boundary of unstable planar response (inside: nonplanar motion)", "E_ex"))
+        ok = np.isfinite(b.nu_lo)
+        # the boundary: down the lower branch to the tip at E_min, then up the upper branch
+        nu = np.concatenate([b.nu_lo[ok][::-1], [b.nu_min], b.nu_hi[ok]])
+        E = np.concatenate([b.E_ex[ok][::-1], [b.E_min], b.E_ex[ok]])
+        curves.append((f"ours, System {name}: boundary", nu, E, {"color": color}))
+        curves.append((f"ours, {name}: E_min = {b.E_min:.4f}", np.array([b.nu_min]), np.array([b.E_min]),
+                       {"color": color, "ls": "none", "marker": "v"}))
+    curves.append(("paper: bifurcation points at E_ex = 0.010", np.array(PAPER_POINTS), np.array([0.010, 0.010]),
+                   {"color": "k", "ls": "none", "marker": "o"}))
+    curves.append((f"paper: threshold E_ex = {PAPER_E_MIN}", np.array([0.85, 1.05]), np.array([PAPER_E_MIN] * 2),
+                   {"color": "k", "ls": ":"}))
+    report.file(figures.save_parameter_plane(curves, report.out / "fig10_bifurcation_set.png",
+                                             "Fig. 10: bifurcation set (inside: planar response unstable, nonplanar "
+                                             "motion)", "ν_x", "E_ex = F/(k d)"))
     for name, b in sets.items():
         report.file(write_csv(report.out / f"fig10_bifurcation_set_{name.replace('/', '_')}.csv",
                               ["E_ex", "nu_lo", "nu_hi"], [b.E_ex, b.nu_lo, b.nu_hi]))
