@@ -14,20 +14,39 @@ pn.extension("mathjax")
 TITLE = "slosh: liquid-filled tank on a spring–damper mass"
 
 
+VIEWS = (("Simulation", simulation_view), ("Response", response_view), ("Bifurcation", bifurcation_view),
+         ("Model & teaching", model_view))
+
+
+def lazy_tabs(session: AppSession, views=VIEWS) -> pn.Tabs:
+    """Return one tab per ``(name, view)``, each view built when its tab is first opened.
+
+    A page load then builds the first view only (the others' figures cost about a second per session), and
+    the session learns which tab is open, so the analyses run only while their tab shows them.
+    """
+    holders = [pn.Column(sizing_mode="stretch_width", margin=0) for _ in views]
+    tabs = pn.Tabs(*((name, holder) for (name, _), holder in zip(views, holders)), sizing_mode="stretch_width")
+
+    def open_tab(*_events):
+        name, view = views[tabs.active]
+        holder = holders[tabs.active]
+        if not holder.objects:
+            holder.objects = [view(session)]
+        session.show_view(name)
+
+    tabs.param.watch(open_tab, "active")
+    open_tab()
+    return tabs
+
+
 def build_page(session: AppSession) -> pn.template.BootstrapTemplate:
-    """Return the page: controls in the sidebar, one tab per view.
+    """Return the page: controls in the sidebar, one tab per view (built when first opened).
 
     Bootstrap rather than Fast: the Fast design fetches its font from Google, which an offline classroom
     cannot reach. No global busy indicator: every toggle of it re-lays out the page in the browser, which
     takes longer than a run.
     """
-    tabs = pn.Tabs(
-        ("Simulation", simulation_view(session)),
-        ("Response", response_view(session)),
-        ("Bifurcation", bifurcation_view(session)),
-        ("Model & teaching", model_view(session)),
-        sizing_mode="stretch_width",
-    )
+    tabs = lazy_tabs(session)
     return pn.template.BootstrapTemplate(title=TITLE, sidebar=[controls(session.state)], main=[tabs],
                                          sidebar_width=330, header_background="#1f4e79", busy_indicator=None)
 
@@ -36,4 +55,5 @@ if pn.state.served:
     _session = AppSession()
     _session.connect()
     pn.state.onload(_session.start)
-    build_page(_session).servable(title=TITLE)
+    with pn.state.curdoc.models.freeze():  # one walk over the page's models instead of one per added root
+        build_page(_session).servable(title=TITLE)

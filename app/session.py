@@ -6,6 +6,8 @@
   streamed into it with ``rollover``, a bounded window like an oscilloscope's.
 - ``message`` says what is wrong (invalid input, a stopped integration, a failed worker); ``summary``
   describes what the plots show.
+- The Response and Bifurcation tabs' analyses (:mod:`app.studies`) run in the analysis pool
+  (:mod:`app.jobs`) and only while their tab is open (:meth:`AppSession.show_view`).
 - :meth:`connect` puts the parameters in the URL and stops the background work when the session closes.
 """
 
@@ -20,11 +22,14 @@ from bokeh.models import ColumnDataSource
 
 from slosh_core import MODEL_VERSION, SimulationResult
 
+from .analyses import AnalysisSettings
 from .data import empty_columns, history_columns, history_csv
+from .jobs import analysis_executor
 from .live import Clock, LiveChunk, LiveRunner
 from .model_tables import model_summary
 from .runner import Dispatch, LatestTask, loop_dispatcher, shared_executor
 from .state import DOF_NAMES, INPUT_FIELDS, SYSTEM_FIELDS, AppState
+from .studies import ResponseStudy, StabilityStudy
 
 log = logging.getLogger(__name__)
 
@@ -52,17 +57,24 @@ def describe_run(result: SimulationResult, elapsed: float | None) -> str:
 
 class AppSession(param.Parameterized):
     """The objects behind one page; see the module docstring. ``executor``, ``dispatch`` and ``clock``
-    default to the shared pool, the session's event loop and Panel's periodic callbacks."""
+    default to the shared pool, the session's event loop and Panel's periodic callbacks; the analyses run
+    in ``analysis_pool``, by default the given ``executor`` if there is one, else the analysis pool."""
 
     message = param.String("", doc="What prevents the plots from showing the current choices ('' if nothing).")
     summary = param.String("", doc="What the plots show.")
 
     def __init__(self, state: AppState | None = None, executor: Executor | None = None,
-                 dispatch: Dispatch | None = None, clock: Clock | None = None, **params):
+                 dispatch: Dispatch | None = None, clock: Clock | None = None,
+                 analysis_pool: Executor | None = None, **params):
         super().__init__(**params)
+        analyses = analysis_pool or executor or analysis_executor()
         executor = executor or shared_executor()
         dispatch = dispatch or loop_dispatcher()
         self.state = state or AppState()
+        self.analysis = AnalysisSettings()
+        self.analysis.apply_preset(self.state.preset)
+        self.stability = StabilityStudy(self.state, self.analysis, analyses, dispatch)
+        self.response = ResponseStudy(self.state, self.analysis, self.stability, analyses, dispatch)
         self.recompute = LatestTask(executor, dispatch)
         self.model = LatestTask(executor, dispatch)
         self.live = LiveRunner(self.state, executor, dispatch, clock)
@@ -73,6 +85,7 @@ class AppSession(param.Parameterized):
         self.state.param.watch(self._on_input, list(INPUT_FIELDS))
         self.state.param.watch(self._on_system, list(SYSTEM_FIELDS))
         self.state.param.watch(self._on_mode, "mode")
+        self.state.param.watch(lambda event: self.analysis.apply_preset(event.new), "preset")
         self.recompute.param.watch(self._show_run, ["result", "error", "elapsed"])
         self.live.param.watch(self._stream_chunk, "chunk")
         self.live.param.watch(self._refresh_message, "error")
@@ -99,9 +112,16 @@ class AppSession(param.Parameterized):
         self.recompute.close()
         self.model.close()
         self.live.close()
+        self.response.close()
+        self.stability.close()
         log.info("slosh session closed: its background work is stopped")
 
     # what the views call --------------------------------------------------------------------------------
+    def show_view(self, name: str) -> None:
+        """Say which tab is open (``'Response'``, ``'Bifurcation'`` …): the analyses of an open tab run."""
+        self.response.active = name == "Response"
+        self.stability.for_bifurcation = name == "Bifurcation"
+
     def restart_live(self) -> None:
         """Return the live run to its initial conditions and clear the plots."""
         self.live.reset()

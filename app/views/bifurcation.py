@@ -1,20 +1,166 @@
-"""The bifurcation view (Floquet multipliers, the Fig. 9 track, the Fig. 10 set): reserved for the periodic-orbit API."""
+"""The Bifurcation tab: Floquet multipliers against ν_x, the bifurcation track (paper Fig. 9) and the
+bifurcation set in the (ν_x, E_ex) plane (paper Fig. 10) with the current point.
+
+The three plots share the ν_x axis. Clicking the multiplier or track plot sets ν_x; clicking the
+(ν_x, E_ex) plane sets both, which recomputes the multipliers and the track at the new E_ex.
+"""
 
 from __future__ import annotations
 
 import panel as pn
+from bokeh.models import HoverTool, Legend, LegendItem, Range1d, Span
+from bokeh.plotting import figure
 
+from ..analyses import SET_FIELDS, SWEEP_FIELDS
 from ..session import AppSession
+from ..views.plotting import COLORS
+from .analysis import (
+    NU_COLOR,
+    frequency_figure,
+    frequency_range,
+    job_progress,
+    mark_frequency,
+    messages,
+    pick_on_tap,
+    run_buttons,
+    setting_input,
+)
+
+PLANAR_COLOR, NONPLANAR_COLOR, SWIRL_COLOR = "#1f4e79", "#d95f0e", "#7b3294"
+REGION_COLOR = "#fdb863"
+
+
+def _legend(fig: figure, items: list[tuple[str, list]], location: str = "top_right") -> None:
+    fig.add_layout(Legend(items=[LegendItem(label=label, renderers=r) for label, r in items], location=location,
+                          label_text_font_size="8pt", background_fill_alpha=0.7, click_policy="hide", spacing=0,
+                          padding=4, margin=4))
+
+
+def _points_hover(renderer) -> HoverTool:
+    return HoverTool(renderers=[renderer], tooltips=[("", "@name"), ("ν_x", "@nu{0.00000}"),
+                                                      ("", "@criticality @branch branch"), ("|μ|", "@mu{0.0000}")])
+
+
+def multiplier_figure(session: AppSession, x_range) -> figure:
+    """Return max |μ| of the planar and nonplanar blocks along the planar branch (and of the swirl branches)."""
+    s = session.stability
+    fig = frequency_figure(x_range, "max |μ| (Floquet)", height=250)
+    fig.add_layout(Span(location=1.0, dimension="width", line_color="#888888", line_width=1))
+    planar = fig.line("nu", "mu_planar", source=s.branch_source, color=PLANAR_COLOR, line_width=2)
+    nonplanar = fig.line("nu", "mu_nonplanar", source=s.branch_source, color=NONPLANAR_COLOR, line_width=2)
+    swirl = fig.line("nu", "mu", source=s.swirl_source, color=SWIRL_COLOR, line_width=1.5, line_dash="dashed")
+    points = fig.scatter("nu", "mu", source=s.points_source, marker="marker", size=10, fill_color="color",
+                         line_color="black")
+    fig.add_tools(HoverTool(renderers=[planar, nonplanar], tooltips=[
+        ("ν_x", "@nu{0.0000}"), ("planar block", "@mu_planar{0.0000}"), ("nonplanar block", "@mu_nonplanar{0.0000}")]))
+    fig.add_tools(_points_hover(points))
+    _legend(fig, [("planar orbit: in-plane block (X, q1, q3, q4)", [planar]),
+                  ("planar orbit: nonplanar block (q2, q5)", [nonplanar]), ("swirl orbit", [swirl]),
+                  ("special points", [points])])
+    return fig
+
+
+def track_figure(session: AppSession, x_range) -> figure:
+    """Return the bifurcation track: r2 and r5 of the swirl branches (lines) and of the sweep (markers)."""
+    s = session.stability
+    fig = frequency_figure(x_range, "mean polar radius (d)", height=250)
+    items = []
+    for name in ("r2", "r5"):
+        color = COLORS["q2" if name == "r2" else "q5"]
+        stable = fig.line("nu", f"{name}_stable", source=s.swirl_source, color=color, line_width=2)
+        unstable = fig.line("nu", f"{name}_unstable", source=s.swirl_source, color=color, line_width=1.5,
+                            line_dash="dotted")
+        up = fig.scatter("nu", f"{name}_up", source=s.track_source, marker="circle", size=5, line_color=color,
+                         fill_color=None)
+        down = fig.scatter("nu", f"{name}_down", source=s.track_source, marker="inverted_triangle", size=6,
+                           line_color=color, fill_color=None)
+        items += [(f"{name}: periodic swirl (dotted: unstable)", [stable, unstable]),
+                  (f"{name}: sweep up ○ / down ▽", [up, down])]
+        fig.add_tools(HoverTool(renderers=[up, down], tooltips=[
+            ("ν_x", "@nu{0.0000}"), (f"{name} up", f"@{name}_up{{0.00000}} (@motion_up)"),
+            (f"{name} down", f"@{name}_down{{0.00000}} (@motion_down)")]))
+    points = fig.scatter("nu", "r2", source=s.points_source, marker="marker", size=10, fill_color="color",
+                         line_color="black")
+    fig.add_tools(_points_hover(points))
+    _legend(fig, [*items, ("special points", [points])], location="top_left")
+    return fig
+
+
+def set_figure(session: AppSession, x_range) -> figure:
+    """Return the (ν_x, E_ex) plane: the region of unstable planar response, its boundary, E_min, the linear
+    frequencies and the current point; a click sets ν_x and E_ex."""
+    s, settings = session.stability, session.analysis
+    E_range = Range1d(start=0.0)
+
+    def follow(*_events):
+        top = 1.08 * max(settings.E_to, settings.E_from)
+        E_range.update(end=top, reset_start=0.0, reset_end=top)
+
+    follow()
+    settings.param.watch(follow, ["E_from", "E_to"])
+    fig = frequency_figure(x_range, "E_ex", height=300, y_range=E_range)
+    region = fig.quad(left="left", right="right", bottom="bottom", top="top", source=s.region_source,
+                      fill_color=REGION_COLOR, fill_alpha=0.6, line_color=None)
+    ends = fig.scatter("nu", "E", source=s.boundary_source, marker="circle", size=4, color="#b35806")
+    minimum = fig.scatter("nu", "E", source=s.minimum_source, marker="diamond", size=12, fill_color="#b35806",
+                          line_color="black")
+    linear = fig.segment(x0="x", x1="x", y0=0.0, y1=1.0, source=s.linear_source, line_color="#888888",
+                         line_dash="dotted", line_width=1.2)
+    fig.text("x", 0.0, text="name", source=s.linear_source, text_font_size="9pt", text_color="#555555",
+             x_offset=3, y_offset=-3, text_baseline="bottom")
+    current = fig.scatter("nu", "E", source=s.current_source, marker="star", size=16, fill_color=NU_COLOR,
+                          line_color="black")
+    fig.add_tools(HoverTool(renderers=[ends], tooltips=[("boundary ν_x", "@nu{0.00000}"), ("E_ex", "@E{0.00000}")]))
+    fig.add_tools(HoverTool(renderers=[current], tooltips=[("current ν_x", "@nu{0.0000}"), ("E_ex", "@E{0.00000}")]))
+    fig.add_tools(HoverTool(renderers=[minimum], tooltips=[("E_min", "@E{0.00000}"), ("at ν_x", "@nu{0.00000}")]))
+    _legend(fig, [("planar response unstable: swirling", [region]), ("boundary (interval ends)", [ends]),
+                  ("E_min", [minimum]), ("linear frequencies ν1, ν_a, ν_b", [linear]),
+                  ("current point (click to move)", [current])], location="top_left")
+    return fig
 
 
 def bifurcation_view(session: AppSession) -> pn.Column:
-    """Return the placeholder of the bifurcation view until ``slosh_core`` offers periodic orbits."""
+    """Return the Bifurcation tab (see the module docstring)."""
+    state, s, settings = session.state, session.stability, session.analysis
+    x_range = frequency_range(settings)
+    multipliers, track, plane = multiplier_figure(session, x_range), track_figure(session, x_range), \
+        set_figure(session, x_range)
+    mark_frequency(state, [multipliers, track])
+    pick_on_tap(state, multipliers)
+    pick_on_tap(state, track)
+    pick_on_tap(state, plane, with_amplitude=True)
+    run, stop = run_buttons(s.compute, s.cancel, s.param.busy)
+    inputs = pn.Row(*(setting_input(settings, n) for n in (*SWEEP_FIELDS[:2], *SET_FIELDS)),
+                    pn.widgets.Checkbox.from_param(settings.param.auto, margin=(30, 10, 0, 10)))
+    progress = pn.Column(*(pn.Row(pn.pane.Markdown(label, width=150, margin=(8, 10, 0, 10),
+                                                   styles={"font-size": "0.85em"}), job_progress(job, width=160))
+                           for label, job in (("Multipliers, points", s.diagram), ("Bifurcation set", s.set),
+                                              ("Track sweep", s.track))), margin=0)
+    status = pn.pane.Markdown(s.param.status, sizing_mode="stretch_width", margin=(0, 10), styles={"font-size": "0.85em"})
+    summary = pn.pane.Markdown(s.param.summary, sizing_mode="stretch_width", margin=(0, 10),
+                               styles={"font-size": "0.9em"})
+    notes = pn.Card(pn.pane.Markdown(pn.bind(lambda items: "\n".join(f"- {n}" for n in items), s.param.notes),
+                                     sizing_mode="stretch_width", styles={"font-size": "0.85em"}),
+                    title="Notes from the analyses", collapsed=True, sizing_mode="stretch_width",
+                    visible=s.param.notes.rx.bool(), margin=(0, 10))
+
+    def caption(text):
+        return pn.pane.Markdown(text, margin=(5, 10, 0, 10), styles={"font-size": "0.9em"})
+
     return pn.Column(
-        "## Bifurcation",
-        pn.pane.Alert(
-            "Coming with `slosh_core.periodic`: Floquet multipliers of the planar orbit against ν_x, the "
-            "bifurcation track (r2, r5 against ν_x, Fig. 9) and the bifurcation set in the (ν_x, E_ex) plane "
-            "(Fig. 10) with the current point.",
-            alert_type="info"),
+        pn.Row(inputs, sizing_mode="stretch_width"),
+        pn.Row(run, stop, progress, status, sizing_mode="stretch_width"),
+        messages(s),
+        summary,
+        notes,
+        caption("**Floquet multipliers** of the planar periodic response: it is stable while both blocks stay "
+                "below 1; the nonplanar block crossing 1 is the synchronous Hopf (pitchfork) point."),
+        pn.pane.Bokeh(multipliers, sizing_mode="stretch_width"),
+        caption("**Bifurcation track** (Fig. 9): mean polar radii r2, r5 of the swirling motion against ν_x, "
+                "from continuation (lines) and from the up/down sweep (markers)."),
+        pn.pane.Bokeh(track, sizing_mode="stretch_width"),
+        caption("**Bifurcation set** (Fig. 10): where the planar response is unstable and the liquid swirls, "
+                "for E_ex from the range above; the star is the current (ν_x, E_ex)."),
+        pn.pane.Bokeh(plane, sizing_mode="stretch_width"),
         sizing_mode="stretch_width",
     )

@@ -1,0 +1,118 @@
+"""Pieces the Response and Bifurcation tabs share: settings inputs, job progress, messages, figures over a
+frequency axis with the current ``ν_x`` marked, and clicks that set ``ν_x`` (and ``E_ex``)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import panel as pn
+from bokeh.events import Tap
+from bokeh.models import BasicTickFormatter, Range1d, Span
+from bokeh.plotting import figure
+
+from ..analyses import AnalysisSettings
+from ..jobs import BackgroundJob
+from ..state import AppState
+from ..studies import snap
+from .controls import SLIDER_STEPS
+
+TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
+NU_COLOR = "#d62728"
+"""Colour of the current-ν_x line (and of the current point in the (ν_x, E_ex) plane)."""
+
+INPUT_STEPS = {"nu_from": 0.01, "nu_to": 0.01, "nu_step": 0.001, "t_per": 100.0, "dt": 0.05,
+               "E_from": 0.0005, "E_to": 0.0005}
+
+
+def setting_input(settings: AnalysisSettings, name: str, width: int = 95) -> pn.widgets.Widget:
+    """Return a numeric entry for the settings' parameter ``name`` (applied on Enter or when it loses focus)."""
+    if name == "E_count":
+        return pn.widgets.IntInput.from_param(settings.param.E_count, step=1, width=width)
+    return pn.widgets.FloatInput.from_param(settings.param[name], step=INPUT_STEPS[name], width=width)
+
+
+def frequency_range(settings: AnalysisSettings) -> Range1d:
+    """Return an x range spanning the settings' ``ν_x`` range (padded), following its changes."""
+    rng = Range1d()
+
+    def update(*_events):
+        pad = 0.02 * (settings.nu_to - settings.nu_from) if settings.nu_to > settings.nu_from else 0.05
+        lo, hi = settings.nu_from - pad, max(settings.nu_to, settings.nu_from) + pad
+        rng.update(start=lo, end=hi, reset_start=lo, reset_end=hi)
+
+    update()
+    settings.param.watch(update, ["nu_from", "nu_to"])
+    return rng
+
+
+def frequency_figure(x_range: Range1d, y_label: str, height: int = 230, **options) -> figure:
+    """Return an empty figure over ``ν_x`` with the dashboard's tools and axis formats."""
+    fig = figure(x_range=x_range, tools=TOOLS, toolbar_location="above", height=height, sizing_mode="stretch_width",
+                 min_border_left=70, x_axis_label="ν_x", y_axis_label=y_label, **options)
+    fig.toolbar.logo = None
+    for axis in (*fig.xaxis, *fig.yaxis):
+        axis.formatter = BasicTickFormatter(power_limit_low=-4)
+    return fig
+
+
+def mark_frequency(state: AppState, figures) -> list[Span]:
+    """Add a vertical line at the state's ``ν_x`` to every figure; the lines follow ``ν_x``."""
+    spans = []
+    for fig in figures:
+        span = Span(location=state.nu_x, dimension="height", line_color=NU_COLOR, line_width=1.5,
+                    line_dash="dashdot")
+        fig.add_layout(span)
+        spans.append(span)
+
+    def follow(event):
+        for span in spans:
+            span.location = event.new
+
+    state.param.watch(follow, "nu_x")
+    return spans
+
+
+def pick_on_tap(state: AppState, fig: figure, with_amplitude: bool = False) -> Callable:
+    """Make a click on ``fig`` set ``ν_x`` to the clicked frequency (and ``E_ex`` to the clicked height when
+    ``with_amplitude``), rounded to the sliders' steps; return the handler."""
+
+    def pick(event: Tap) -> None:
+        if event.x is None:
+            return
+        changes = {"nu_x": snap(event.x, SLIDER_STEPS["nu_x"], state.param.nu_x.bounds)}
+        if with_amplitude and event.y is not None:
+            changes["E_ex"] = snap(event.y, SLIDER_STEPS["E_ex"], state.param.E_ex.bounds)
+        state.param.update(**changes)
+
+    fig.on_event(Tap, pick)
+    return pick
+
+
+def job_progress(job: BackgroundJob, width: int = 220) -> pn.indicators.Progress:
+    """Return a progress bar of ``job``: its percentage while it runs, full when done, empty otherwise."""
+
+    def value(progress, status):
+        if status == "done":
+            return 100
+        return int(round(progress)) if status == "running" else 0
+
+    return pn.indicators.Progress(value=pn.bind(value, job.param.progress, job.param.status), max=100,
+                                  width=width, height=16, bar_color="primary", margin=(12, 10, 0, 10))
+
+
+def messages(study) -> pn.Column:
+    """Return the study's error (red) and stale-result (yellow) alerts, each shown only when it has text."""
+    error = pn.pane.Alert(study.param.message, alert_type="danger", sizing_mode="stretch_width",
+                          visible=study.param.message.rx.bool())
+    stale = pn.pane.Alert(study.param.stale, alert_type="warning", sizing_mode="stretch_width",
+                          visible=study.param.stale.rx.bool())
+    return pn.Column(error, stale, sizing_mode="stretch_width", margin=0)
+
+
+def run_buttons(compute: Callable[[], object], cancel: Callable[[], object], busy) -> tuple[pn.widgets.Button, ...]:
+    """Return *Compute* and *Cancel* buttons (Cancel enabled while ``busy``, a boolean parameter)."""
+    run = pn.widgets.Button(label="Compute", color="primary", width=100)
+    run.on_click(lambda _event: compute())
+    stop = pn.widgets.Button(label="Cancel", color="warning", width=90, disabled=busy.rx.not_())
+    stop.on_click(lambda _event: cancel())
+    return run, stop
