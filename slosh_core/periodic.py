@@ -32,6 +32,7 @@ import numpy as np
 from .arrays import read_only
 from .engine import AMPLITUDE_BOUND, integrate_lanes
 from .equations import build_model
+from .jobs import Cancelled
 from .kernels import kernel_for, pack
 from .params import SystemParams
 
@@ -42,8 +43,9 @@ class ConvergenceError(RuntimeError):
     """Newton's method on the period map did not converge (no periodic response found from the guess)."""
 
 
-class CancelledError(RuntimeError):
-    """The computation was cancelled through its cancel token."""
+class CancelledError(Cancelled, RuntimeError):
+    """The computation was cancelled through its cancel token (a :class:`~slosh_core.jobs.Cancelled`, so one
+    ``except Cancelled`` catches cancelled sweeps and cancelled stability analyses alike)."""
 
 
 def check_cancel(cancel) -> None:

@@ -113,3 +113,13 @@ def test_bad_inputs_name_the_problem():
         ShootingOptions(fd_step=-1.0)
     with pytest.raises(ConvergenceError):
         periodic_orbit(p, guess=np.full(12, 0.5), planar=False, options=ShootingOptions(max_iter=2))
+
+
+def test_cancelled_stability_is_a_cancelled_job():
+    from slosh_core import Cancelled, CancelToken, preset
+    from slosh_core.bifurcation import bifurcation_points
+
+    token = CancelToken()
+    token.cancel()
+    with pytest.raises(Cancelled):
+        bifurcation_points(preset("A"), 0.8, 1.0, cancel=token)
