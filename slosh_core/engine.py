@@ -136,11 +136,9 @@ def with_frequency(params: SystemParams, rows: np.ndarray, nu_x: float | np.ndar
     if not np.all(np.isfinite(nu)) or np.any(nu <= 0):
         raise ValueError(f"nu_x = {nu_x!r} is not allowed: it must be finite and > 0")
     out[:, i_nu] = nu
-    excited = out[:, i_ref] == rows_nu_x(params, rows)
+    # as in equations.build_model: the estimator's reference is ν_x when a forcing amplitude is nonzero
+    force = [k for k, t in enumerate(kernel_for(params).terms) if t.kind == "force"]
+    excited = np.any(out[:, force] != 0.0, axis=1)
     out[:, i_ref] = np.where(excited, nu, out[:, i_ref])
     return out
 
-
-def rows_nu_x(params: SystemParams, rows: np.ndarray) -> np.ndarray:
-    """Return the ``ν_x`` stored in each coefficient row."""
-    return np.array(rows, ndmin=2)[:, frequency_slots(params)[0]]

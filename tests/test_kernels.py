@@ -91,3 +91,7 @@ def test_with_frequency_equals_repacking():
     np.testing.assert_array_equal(changed[1], pack(p.replace(nu_x=0.95, E_ex=0.0)))
     with pytest.raises(ValueError, match="nu_x"):
         with_frequency(p, rows, 0.0)
+    # an unexcited lane keeps ν1 as the estimator's reference even when ν_x equals ν1
+    free = p.replace(E_ex=0.0, nu_x=p.nu1)
+    np.testing.assert_array_equal(with_frequency(p, coefficient_matrix([free]), 0.95)[0],
+                                  pack(free.replace(nu_x=0.95)))
