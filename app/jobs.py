@@ -21,16 +21,16 @@ import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
-from concurrent.futures import Executor, Future, ThreadPoolExecutor
+from concurrent.futures import Executor, Future
 from concurrent.futures import TimeoutError as FutureTimeout
 
 import param
 
 from slosh_core import Cancelled, CancelToken
 from slosh_core.jobs import WorkerError
-from slosh_core.periodic import CancelledError, ConvergenceError
+from slosh_core.periodic import ConvergenceError
 
-from .runner import Dispatch, describe_failure, loop_dispatcher
+from .runner import Dispatch, describe_failure, loop_dispatcher, named_pool
 
 log = logging.getLogger(__name__)
 
@@ -46,22 +46,15 @@ Report = Callable[[int, int, str], None]
 Work = Callable[[Report, CancelToken], object]
 """A computation: ``work(progress, cancel) -> result``; ``progress(done, total, message)`` may be called often."""
 
-_pool: Executor | None = None
-_pool_lock = threading.Lock()
-
 
 def analysis_executor() -> Executor:
     """Return the process-wide pool for long analyses (created on first use)."""
-    global _pool
-    with _pool_lock:
-        if _pool is None:
-            _pool = ThreadPoolExecutor(max_workers=ANALYSIS_WORKERS, thread_name_prefix="slosh-analysis")
-        return _pool
+    return named_pool("slosh-analysis", ANALYSIS_WORKERS)
 
 
 def is_cancellation(exc: BaseException) -> bool:
     """Return whether ``exc`` says the computation stopped because its token was cancelled."""
-    return isinstance(exc, (Cancelled, CancelledError))
+    return isinstance(exc, Cancelled)  # periodic.CancelledError is a Cancelled too
 
 
 def failure_message(exc: BaseException) -> str:

@@ -27,18 +27,24 @@ Dispatch = Callable[[Callable[[], None]], None]
 WORKERS = 2
 """Threads of the shared pool: the compiled kernels release the GIL, so threads use both cores."""
 
-_pool: Executor | None = None
-_pool_lock = threading.Lock()
+_pools: dict[str, Executor] = {}
+_pools_lock = threading.Lock()
+
+
+def named_pool(name: str, workers: int, on_create: Callable[[Executor], object] | None = None) -> Executor:
+    """Return the process-wide thread pool ``name`` (created on first use with ``workers`` threads; then
+    ``on_create(pool)`` runs once)."""
+    with _pools_lock:
+        if name not in _pools:
+            _pools[name] = ThreadPoolExecutor(max_workers=workers, thread_name_prefix=name)
+            if on_create is not None:
+                on_create(_pools[name])
+        return _pools[name]
 
 
 def shared_executor() -> Executor:
     """Return the process-wide worker pool shared by all sessions (created on first use, then warmed up)."""
-    global _pool
-    with _pool_lock:
-        if _pool is None:
-            _pool = ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="slosh-app")
-            _pool.submit(warm_up)
-        return _pool
+    return named_pool("slosh-app", WORKERS, lambda pool: pool.submit(warm_up))
 
 
 def warm_up() -> None:
