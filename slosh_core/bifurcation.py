@@ -38,9 +38,9 @@ from .periodic import (
     PeriodMap,
     ShootingOptions,
     check_cancel,
+    critical_multipliers,
     find_orbit,
     linear_multipliers,
-    sort_multipliers,
 )
 
 Progress = Callable[[int, int, str], None]
@@ -480,6 +480,7 @@ class BifurcationSet:
 
 
 
+COARSE = 2
 _SCAN_TOL = 1e-7
 """Residual tolerance of the set's grid and refinement orbits (they only give signs and seeds)."""
 
@@ -517,7 +518,9 @@ class _PlanarBatch:
     def solve(self, Y, nus, Es, A, max_iter: int = 20, tol: float | None = None, newton: bool = True):
         """Return ``(Y, A, ok)``: planar orbits from guesses ``Y`` (K, 2n) by Broyden from Jacobians ``A``
         (K, m, m; None: computed), then (``newton``) Newton with fresh Jacobians for the lanes that did not
-        converge; ``tol`` defaults to the shooting tolerance."""
+        converge; ``tol`` defaults to the shooting tolerance. The Broyden iterations of all lanes are one
+        compiled call (:meth:`~slosh_core.periodic.PeriodMap.broyden`)."""
+        check_cancel(self.cancel)
         pm = self.pmap
         f = self.free
         tol = pm.options.tol if tol is None else tol
@@ -527,34 +530,11 @@ class _PlanarBatch:
         nus, Es = np.asarray(nus, float), np.asarray(Es, float)
         K = Y.shape[0]
         A = self.jacobians(Y, nus, Es)[1] if A is None else np.array(A, dtype=float)
-        ok = np.zeros(K, dtype=bool)
-        dead = np.zeros(K, dtype=bool)
-        self.iterations = np.zeros(K, dtype=int)
-        r_old = np.zeros((K, f.size))
-        dy = np.zeros((K, f.size))
-        rows = pm.rows(nus, Es)
-        for it in range(max_iter):
-            act = np.flatnonzero(~ok & ~dead)
-            if act.size == 0:
-                break
-            yT, good = self._map(Y[act], nus[act], Es[act], rows[act])
-            r = (yT - Y[act])[:, f]
-            err = np.max(np.abs(r), axis=1)
-            bad = ~good | ~np.isfinite(err) | (err > 1.0)
-            dead[act[bad]] = True
-            done = ~bad & (err < tol)
-            ok[act[done]] = True
-            self.iterations[act[done]] = it
-            go = ~bad & ~done
-            idx = act[go]
-            r = r[go]
-            if it > 0:
-                d = dy[idx]
-                A[idx] += np.einsum("ki,kj->kij", r - r_old[idx] - np.einsum("kij,kj->ki", A[idx], d), d) / np.einsum(
-                    "ki,ki->k", d, d)[:, None, None]
-            dy[idx] = -np.linalg.solve(A[idx], r[..., None])[..., 0]
-            r_old[idx] = r
-            Y[idx[:, None], f[None, :]] += dy[idx]
+        self.evaluations += 1
+        Y, A, state, maps = pm.broyden(Y, pm.rows(nus, Es), A, f, tol, max_iter)
+        ok = state == 1
+        dead = state == 2
+        self.iterations = maps - 1
         redo = np.flatnonzero(~ok)
         if redo.size and newton:
             # Newton with fresh Jacobians; a lane whose residual does not halve per iteration gives up
@@ -581,40 +561,23 @@ class _PlanarBatch:
     def tests_and_jacobians(self, Y, nus, Es, refresh=None):
         """Return ``(g, mu, J)`` at planar orbits ``Y``: the nonplanar test as in :meth:`tests` and, where
         ``refresh`` (default everywhere), one-sided difference Jacobians over the planar coordinates
-        (accurate to O(h), a start for quasi-Newton; None elsewhere), in one call of 4 (+ 8) lanes per orbit."""
-        check_cancel(self.cancel)
-        self.evaluations += 1
-        pm = self.pmap
-        q, f = pm.nonplanar, self.free
-        h = pm.options.fd_step
+        (accurate to O(h), a start for quasi-Newton; None elsewhere), in one call of 4 (+ 9) lanes per orbit."""
         Y = np.asarray(Y, dtype=float)
+        nus, Es = np.asarray(nus, float), np.asarray(Es, float)
         K = Y.shape[0]
         refresh = np.ones(K, dtype=bool) if refresh is None else np.asarray(refresh, dtype=bool)
-        blocks_cols = [np.concatenate([[-1], q, f]) if r else q for r in refresh]
-        lanes, nus_l, Es_l, owner = [], [], [], []
-        for i, cols in enumerate(blocks_cols):
-            for c in cols:
-                y = Y[i].copy()
-                if c >= 0:
-                    y[c] += h
-                lanes.append(y)
-            nus_l += [nus[i]] * cols.size
-            Es_l += [Es[i]] * cols.size
-            owner.append(cols.size)
-        res = pm.run(np.array(lanes), np.array(nus_l, float), np.array(Es_l, float))
-        g, mus, Js = np.zeros(K), np.zeros(K, dtype=complex), [None] * K
-        start = 0
-        for i, cols in enumerate(blocks_cols):
-            out = res.y[start:start + cols.size]
-            start += cols.size
-            if refresh[i]:
-                base, nq = out[0], q.size
-                block = (out[1:1 + nq][:, q] / h).T
-                Js[i] = ((out[1 + nq:][:, f] - base[f]) / h).T - np.eye(f.size)
-            else:
-                block = (out[:, q] / h).T
-            mus[i] = critical(sort_multipliers(np.linalg.eigvals(block)))
-            g[i] = abs(mus[i]) - 1.0
+        f, h = self.free, self.pmap.options.fd_step
+        R = np.flatnonzero(refresh)
+        # the refreshed orbits' lanes: the base, then +h along each planar coordinate
+        jac_lanes = np.repeat(Y[R], 1 + f.size, axis=0).reshape(R.size, 1 + f.size, Y.shape[1])
+        jac_lanes[:, 1 + np.arange(f.size), f] += h
+        extra = (jac_lanes.reshape(-1, Y.shape[1]), np.repeat(nus[R], 1 + f.size), np.repeat(Es[R], 1 + f.size))
+        g, mus, out = self._nonplanar_test(Y, nus, Es, extra)
+        out = out.reshape(R.size, 1 + f.size, Y.shape[1])
+        J = ((out[:, 1:][:, :, f] - out[:, :1, f]) / h).transpose(0, 2, 1) - np.eye(f.size)
+        Js = [None] * K
+        for i, Ji in zip(R, J):
+            Js[i] = Ji
         return g, mus, Js
 
     def tests(self, Y, nus, Es):
@@ -624,18 +587,27 @@ class _PlanarBatch:
         part of the map is odd in a nonplanar perturbation, so ``y_q(2π; y + h e_j) / h`` is second-order
         accurate like a central difference (4 lanes per orbit instead of 8).
         """
+        g, mus, _ = self._nonplanar_test(np.asarray(Y, dtype=float), np.asarray(nus, float), np.asarray(Es, float))
+        return g, mus
+
+    def _nonplanar_test(self, Y, nus, Es, extra=None):
+        """Return ``(g, mu, y_extra)``: the test at orbits ``Y`` (see :meth:`tests`), run in one batched call
+        with the ``extra`` lanes ``(y, ν, E)`` if given, whose final states are ``y_extra``."""
         check_cancel(self.cancel)
         self.evaluations += 1
         q = self.pmap.nonplanar
         h = self.pmap.options.fd_step
-        Y = np.asarray(Y, dtype=float)
         K, nq = Y.shape[0], q.size
         lanes = np.repeat(Y, nq, axis=0)
         lanes[np.arange(K * nq), np.tile(q, K)] += h
-        res = self.pmap.run(lanes, np.repeat(np.asarray(nus, float), nq), np.repeat(np.asarray(Es, float), nq))
-        blocks = (res.y[:, q] / h).reshape(K, nq, nq).transpose(0, 2, 1)
-        mus = [critical(sort_multipliers(w)) for w in np.linalg.eigvals(blocks)]
-        return np.array([abs(m) - 1.0 for m in mus]), np.array(mus)
+        lane_nu, lane_E = np.repeat(nus, nq), np.repeat(Es, nq)
+        if extra is not None:
+            lanes = np.vstack([lanes, extra[0]])
+            lane_nu, lane_E = np.concatenate([lane_nu, extra[1]]), np.concatenate([lane_E, extra[2]])
+        res = self.pmap.run(lanes, lane_nu, lane_E)
+        blocks = (res.y[:K * nq, q] / h).reshape(K, nq, nq).transpose(0, 2, 1)
+        mus = critical_multipliers(np.linalg.eigvals(blocks))
+        return np.abs(mus) - 1.0, mus, res.y[K * nq:]
 
 
 def bifurcation_set(params: SystemParams, E_from: float, E_to: float, n: int, progress: Progress | None = None,
@@ -678,7 +650,7 @@ def bifurcation_set(params: SystemParams, E_from: float, E_to: float, n: int, pr
     batch = _PlanarBatch(pmap, cancel)
     # the scan (signs of g on the grid, seeds) uses half the steps per period; every root is then located
     # with the full map
-    coarse_map = PeriodMap(params, shooting.replace(steps_per_period=max(16, shooting.steps_per_period // 2)))
+    coarse_map = PeriodMap(params, shooting.replace(steps_per_period=max(16, shooting.steps_per_period // COARSE)))
     scan = _PlanarBatch(coarse_map, cancel)
     E_values = np.linspace(E_from, E_to, n)
     grid = np.linspace(nu_from, nu_to, int(math.ceil((nu_to - nu_from) / grid_step - 1e-9)) + 1)

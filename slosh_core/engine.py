@@ -21,7 +21,8 @@ AMPLITUDE_BOUND = 2.0
 """Largest allowed ``|P_i|`` (units of d): two tank diameters is far past any weakly nonlinear model's
 validity, so the lane is reported as a diverging response instead of integrated on."""
 
-_THREADS = ThreadPoolExecutor(max_workers=2, thread_name_prefix="slosh-lanes")
+LANE_THREADS = ThreadPoolExecutor(max_workers=2, thread_name_prefix="slosh-lanes")
+"""The threads that batched kernel calls split their lanes over (the kernels release the GIL)."""
 
 
 @dataclass(frozen=True)
@@ -113,7 +114,7 @@ def integrate_lanes(
             run(y[s], t[s], c[s], dt, n_steps, amplitude_bound, rec, out[s], tail_start, amp[s], rad[s], status[s],
                 t_stop[s])
 
-        list(_THREADS.map(work, [ix for ix in chunks if len(ix)]))
+        list(LANE_THREADS.map(work, [ix for ix in chunks if len(ix)]))
     return LaneResult(y, t, out if rec > 0 else None, amp, rad, status, t_stop)
 
 

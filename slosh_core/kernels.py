@@ -31,7 +31,7 @@ from .params import SystemParams
 STATUS = {0: "ok", 1: "the state stopped being finite", 2: "the mass matrix M(P) stopped being positive definite",
           3: "a coordinate exceeded the amplitude bound"}
 
-KERNEL_VERSION = "3"
+KERNEL_VERSION = "4"
 
 
 def structure_key(params: SystemParams) -> tuple:
@@ -324,6 +324,7 @@ def generate_source(params: SystemParams) -> tuple[str, tuple[Term, ...]]:
     ap(f"    return {eta}")
     ap("")
     ap(_RK4_SOURCE.format(n2=2 * n, n=n, nu=scalars["nu_x"]))
+    ap(_BROYDEN_SOURCE.format(n2=2 * n, n=n))
     return "\n".join(L) + "\n", terms
 
 
@@ -409,6 +410,105 @@ def rk4_lanes(y, t0, c, dt, n_steps, bound, record_every, out, tail_start, amp_m
 '''
 
 
+_BROYDEN_SOURCE = '''
+
+@njit(cache=True, nogil=True)
+def lu_solve(A, r, x):
+    """Solve A x = r (m x m, partial pivoting; A and r are not modified); return 0, or 1 if A is singular."""
+    m = r.shape[0]
+    L = A.copy()
+    b = r.copy()
+    for k in range(m):
+        p = k
+        for i in range(k + 1, m):
+            if abs(L[i, k]) > abs(L[p, k]):
+                p = i
+        if L[p, k] == 0.0 or not math.isfinite(L[p, k]):
+            return 1
+        if p != k:
+            for j in range(m):
+                L[k, j], L[p, j] = L[p, j], L[k, j]
+            b[k], b[p] = b[p], b[k]
+        for i in range(k + 1, m):
+            f = L[i, k] / L[k, k]
+            for j in range(k + 1, m):
+                L[i, j] -= f * L[k, j]
+            b[i] -= f * b[k]
+    for k in range(m - 1, -1, -1):
+        s = b[k]
+        for j in range(k + 1, m):
+            s -= L[k, j] * x[j]
+        x[k] = s / L[k, k]
+    return 0
+
+
+@njit(cache=True, nogil=True)
+def broyden_lanes(lanes, Y, c, dt, n_steps, bound, free, A, tol, max_iter, state, maps):
+    """Fixed points of the n_steps-step map y -> y(n_steps dt) from t = 0, over the coordinates free, by Broyden.
+
+    For every lane b in lanes: Y[b] (in place) is the guess, A[b] (m x m, in place) the start Jacobian of the
+    residual y(T) - y over free (the other coordinates of Y[b] are held). Iteration: r = residual, stop when
+    max |r| < tol (state[b] = 1), give up on a failed run, a non-finite or > 1 residual or a singular matrix
+    (state[b] = 2) or after max_iter maps (state[b] stays 0); else Broyden's update of A[b] with the last step,
+    step dy = -A[b]^-1 r. maps[b] counts the map evaluations.
+    """
+    m = free.shape[0]
+    work = np.empty((1, {n2}))
+    t0 = np.zeros(1)
+    rec = np.zeros((1, 1, {n2}))
+    amp = np.zeros((1, {n} + 1))
+    rad = np.zeros((1, {n}))
+    status = np.zeros(1, dtype=np.int64)
+    t_stop = np.zeros(1)
+    r = np.empty(m)
+    r_old = np.empty(m)
+    dy = np.zeros(m)
+    u = np.empty(m)
+    no_record = np.int64(0)  # typed, not a literal: a literal argument would compile rk4_lanes a second time
+    for b in lanes:
+        Ab = A[b]
+        yb = Y[b]
+        for it in range(max_iter):
+            for i in range({n2}):
+                work[0, i] = yb[i]
+            t0[0] = 0.0
+            status[0] = 0
+            rk4_lanes(work, t0, c[b:b + 1], dt, n_steps, bound, no_record, rec, n_steps + 1, amp, rad, status, t_stop)
+            maps[b] += 1
+            if status[0] != 0:
+                state[b] = 2
+                break
+            err = 0.0
+            for i in range(m):
+                r[i] = work[0, free[i]] - yb[free[i]]
+                err = max(err, abs(r[i]))
+            if not (err <= 1.0):
+                state[b] = 2
+                break
+            if err < tol:
+                state[b] = 1
+                break
+            if it > 0:
+                dd = 0.0
+                for i in range(m):
+                    s = r[i] - r_old[i]
+                    for j in range(m):
+                        s -= Ab[i, j] * dy[j]
+                    u[i] = s
+                    dd += dy[i] * dy[i]
+                for i in range(m):
+                    for j in range(m):
+                        Ab[i, j] += u[i] * dy[j] / dd
+            if lu_solve(Ab, r, dy) != 0:
+                state[b] = 2
+                break
+            for i in range(m):
+                dy[i] = -dy[i]
+                r_old[i] = r[i]
+                yb[free[i]] += dy[i]
+'''
+
+
 def kernel_dir() -> Path:
     """Return the folder for generated kernel modules: ``$SLOSH_KERNEL_DIR`` or ``~/.cache/slosh/kernels``."""
     root = os.environ.get("SLOSH_KERNEL_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "slosh", "kernels")
@@ -419,7 +519,7 @@ def kernel_dir() -> Path:
 
 @dataclass(frozen=True)
 class Kernel:
-    """A compiled kernel module for one structure: ``rk4_lanes``, ``rhs``, ``eta`` and its ``terms``."""
+    """A compiled kernel module for one structure: ``rk4_lanes``, ``broyden_lanes``, ``rhs``, ``eta``, its ``terms``."""
 
     key: tuple
     terms: tuple[Term, ...]
@@ -430,6 +530,10 @@ class Kernel:
     @property
     def rk4_lanes(self):
         return self.module.rk4_lanes
+
+    @property
+    def broyden_lanes(self):
+        return self.module.broyden_lanes
 
     @property
     def rhs(self):

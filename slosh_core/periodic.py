@@ -30,7 +30,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .arrays import read_only
-from .engine import AMPLITUDE_BOUND, integrate_lanes
+from .engine import AMPLITUDE_BOUND, LANE_THREADS, integrate_lanes
 from .equations import build_model
 from .jobs import Cancelled
 from .kernels import kernel_for, pack
@@ -165,6 +165,7 @@ class PeriodMap:
         self.all = np.arange(2 * n)
         self.steps = self.options.steps_per_period
         self._rk4 = kernel.rk4_lanes
+        self._broyden = kernel.broyden_lanes
         self.lane_steps = 0
         self.dtau = TWO_PI / self.steps
 
@@ -225,6 +226,40 @@ class PeriodMap:
         self._rk4(y, np.zeros(B), rows, self.dtau, steps, self.options.amplitude_bound, 0, np.zeros((B, 1, 2 * n)),
                   steps - self.steps + 1, amp, rad, status, np.full(B, np.nan))
         return LaneRun(y, amp, rad, status)
+
+    def broyden(self, y: np.ndarray, rows: np.ndarray, jac: np.ndarray, cols: np.ndarray, tol: float,
+                max_iter: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Solve ``y(2π) = y`` over the coordinates ``cols`` for every lane by Broyden's method, compiled.
+
+        ``y`` (B, 2n) guesses (the other coordinates are held), ``rows`` their coefficient rows, ``jac``
+        (B, m, m) start Jacobians of the residual ``y(2π) - y`` over ``cols``. Each lane iterates on its own
+        inside the kernel (lanes split over the threads), so stragglers cost no Python round trips. Return
+        ``(y, jac, state, maps)``: solutions and updated Jacobians (new arrays), ``state`` 1 converged
+        (``max |residual| < tol``), 2 given up (failed run, residual > 1 or singular matrix), 0 out of
+        iterations; ``maps`` the map evaluations per lane.
+        """
+        y = np.array(y, dtype=float, ndmin=2)
+        jac = np.array(jac, dtype=float)
+        rows = np.ascontiguousarray(rows, dtype=float)
+        cols = np.ascontiguousarray(cols, dtype=np.int64)
+        B = y.shape[0]
+        state = np.zeros(B, dtype=np.int64)
+        maps = np.zeros(B, dtype=np.int64)
+        solve = self._broyden
+
+        def work(lanes):
+            solve(lanes, y, rows, self.dtau, self.steps, self.options.amplitude_bound, cols, jac, float(tol),
+                  int(max_iter), state, maps)
+
+        lanes = np.arange(B, dtype=np.int64)
+        threads = min(self.options.threads, B)
+        if threads > 1:
+            # interleaved lanes: neighbours in a batch tend to need similar numbers of iterations
+            list(LANE_THREADS.map(work, [np.ascontiguousarray(lanes[i::threads]) for i in range(threads)]))
+        else:
+            work(lanes)
+        self.lane_steps += int(maps.sum()) * self.steps
+        return y, jac, state, maps
 
     def linearize(self, points, cols=None, d_nu: bool = False, d_E: bool = False) -> list[Linearization]:
         """Evaluate the period map at each ``(y0, ν_x, E_ex)`` of ``points`` with central differences.
@@ -299,6 +334,16 @@ def sort_multipliers(mu: np.ndarray) -> np.ndarray:
     mu = np.asarray(mu, dtype=complex)
     order = np.lexsort((np.angle(mu), -np.abs(mu)))
     return mu[order]
+
+
+def critical_multipliers(mu: np.ndarray) -> np.ndarray:
+    """Return the first multiplier of each row of ``mu`` (K, m) in the order of :func:`sort_multipliers`
+    (largest modulus, ties by argument); zeros for rows of no multipliers."""
+    mu = np.asarray(mu, dtype=complex)
+    if mu.shape[-1] == 0:
+        return np.zeros(mu.shape[:-1], dtype=complex)
+    first = np.lexsort((np.angle(mu), -np.abs(mu)), axis=-1)[..., :1]
+    return np.take_along_axis(mu, first, axis=-1)[..., 0]
 
 
 @dataclass(frozen=True)

@@ -22,12 +22,14 @@ STRUCTURES: dict[str, dict] = {
 
 
 def warmup(structures=None) -> dict[str, float]:
-    """Return seconds per structure name spent compiling/loading its kernels (``rk4_lanes``, ``rhs``, ``eta``)."""
+    """Return seconds per structure name spent compiling/loading its kernels (``rk4_lanes``, ``rhs``, ``eta``,
+    and ``broyden_lanes`` of the shooting method, with the argument types :mod:`~slosh_core.periodic` uses)."""
     import numpy as np
 
     from .engine import integrate_lanes
     from .kernels import kernel_for, pack
     from .params import preset
+    from .periodic import PeriodMap
 
     out = {}
     for name in structures or STRUCTURES:
@@ -41,6 +43,9 @@ def warmup(structures=None) -> dict[str, float]:
         integrate_lanes(p, y, 0.0, 1, 0.1, coefficients=c[None, :], threads=1)
         kernel.rhs(y[0], 0.0, c, np.empty(2 * kernel.ndof))
         kernel.module.eta(y[0], c)
+        pmap = PeriodMap(p)
+        f = pmap.planar
+        pmap.broyden(pmap.linear_guess(0.9, 0.001)[None], pmap.rows([0.9], 0.001), -np.eye(f.size)[None], f, 1e-9, 1)
         out[name] = time.perf_counter() - t0
     return out
 

@@ -11,6 +11,7 @@ from slosh_core.periodic import (
     ConvergenceError,
     PeriodMap,
     ShootingOptions,
+    critical_multipliers,
     linear_multipliers,
     periodic_orbit,
     sort_multipliers,
@@ -123,3 +124,37 @@ def test_cancelled_stability_is_a_cancelled_job():
     token.cancel()
     with pytest.raises(Cancelled):
         bifurcation_points(preset("A"), 0.8, 1.0, cancel=token)
+
+
+def test_compiled_broyden_finds_the_newton_orbit_for_every_lane_and_reports_failures():
+    p = preset("A")
+    pm = PeriodMap(p)
+    f = pm.planar
+    nus, Es = np.array([0.85, 0.9, 0.95, 1.0, 0.9, 0.9]), np.array([0.004, 0.005, 0.008, 0.006, 0.005, 0.005])
+    Y = np.array([pm.linear_guess(nu, E) for nu, E in zip(nus, Es)])
+    A = np.array([lin.jac[f] - np.eye(f.size) for lin in pm.linearize(list(zip(Y, nus, Es)), cols=f)])
+    Y[4] += 50.0  # diverges within the period: given up
+    A[5] = 0.0  # singular start matrix: given up
+    before = pm.lane_steps
+    out, jac, state, maps = pm.broyden(Y, pm.rows(nus, Es), A, f, 1e-11, 30)
+    assert list(state) == [1, 1, 1, 1, 2, 2]
+    assert maps[5] == 1 and maps[4] == 1 and np.all(maps[:4] >= 3)
+    assert pm.lane_steps - before == maps.sum() * pm.steps
+    for i in range(4):
+        ref = periodic_orbit(p.replace(nu_x=float(nus[i]), E_ex=float(Es[i])))
+        np.testing.assert_allclose(pm.to_physical(out[i], nus[i]), ref.y0, atol=1e-9)
+        assert np.all(out[i, pm.nonplanar] == 0.0)
+    # out of iterations: state 0, the guess moved but not converged
+    _, _, state, maps = pm.broyden(Y[:1], pm.rows(nus[:1], Es[:1]), A[:1], f, 1e-11, 2)
+    assert state[0] == 0 and maps[0] == 2
+
+
+def test_critical_multipliers_of_rows_match_the_sorted_first():
+    rng = np.random.default_rng(3)
+    W = np.linalg.eigvals(rng.normal(size=(50, 4, 4)))
+    W[0] = [0.5 + 0.5j, 0.5 - 0.5j, -0.7, 0.1]  # a conjugate pair of equal modulus first
+    got = critical_multipliers(W)
+    want = [sort_multipliers(w)[0] for w in W]
+    assert np.array_equal(got, want)
+    assert got[0] == 0.5 - 0.5j
+    assert critical_multipliers(np.zeros((3, 0))).shape == (3,)
