@@ -480,7 +480,10 @@ class BifurcationSet:
 
 
 
-COARSE = 2
+_COARSE = 2
+"""The grid scan runs the period map with 1/_COARSE of the steps per period (4 changes which cells fold)."""
+_SLOW = 5
+"""A grid orbit whose Broyden solve took more maps than this gets a fresh Jacobian for the next cell."""
 _SCAN_TOL = 1e-7
 """Residual tolerance of the set's grid and refinement orbits (they only give signs and seeds)."""
 
@@ -650,7 +653,7 @@ def bifurcation_set(params: SystemParams, E_from: float, E_to: float, n: int, pr
     batch = _PlanarBatch(pmap, cancel)
     # the scan (signs of g on the grid, seeds) uses half the steps per period; every root is then located
     # with the full map
-    coarse_map = PeriodMap(params, shooting.replace(steps_per_period=max(16, shooting.steps_per_period // COARSE)))
+    coarse_map = PeriodMap(params, shooting.replace(steps_per_period=max(16, shooting.steps_per_period // _COARSE)))
     scan = _PlanarBatch(coarse_map, cancel)
     E_values = np.linspace(E_from, E_to, n)
     grid = np.linspace(nu_from, nu_to, int(math.ceil((nu_to - nu_from) / grid_step - 1e-9)) + 1)
@@ -705,6 +708,7 @@ def bifurcation_set(params: SystemParams, E_from: float, E_to: float, n: int, pr
         ks = np.array([k for k, _ in wave])
         nus_w = np.array([grid[j] for _, j in wave])
         Yw, Aw, okw = scan.solve(np.array(guess), nus_w, E_values[ks], np.array(jac), tol=_SCAN_TOL, newton=False)
+        slow = scan.iterations > _SLOW
         bad = np.flatnonzero(~okw)
         if bad.size:
             # steep cells: four quarter steps in ν_x (quasi-Newton only) before falling back to arclength
@@ -720,8 +724,8 @@ def bifurcation_set(params: SystemParams, E_from: float, E_to: float, n: int, pr
         good_w = np.flatnonzero(okw)
         if good_w.size:
             # fresh Jacobians where the quasi-Newton iteration was slow (its matrix has drifted)
-            slow = scan.iterations[good_w] > 5 if not bad.size else np.ones(good_w.size, dtype=bool)
-            gw, mw, Jw = scan.tests_and_jacobians(Yw[good_w], nus_w[good_w], E_values[ks[good_w]], refresh=slow)
+            slow[bad] = True
+            gw, mw, Jw = scan.tests_and_jacobians(Yw[good_w], nus_w[good_w], E_values[ks[good_w]], refresh=slow[good_w])
             for i, gi, mi, Ji in zip(good_w, gw, mw, Jw):
                 if Ji is not None:
                     Aw[i] = Ji
