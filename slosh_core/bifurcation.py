@@ -447,8 +447,8 @@ class BifurcationSet:
     ``nu_hi`` (n,): the outermost boundary at each ``E_ex`` (NaN where the planar response is stable —
     the boundary curve of paper Fig. 10); ``E_min``: the smallest ``E_ex`` with an unstable planar
     response (where the interval shrinks to a point, at ``nu_min``; NaN if none up to ``E_to``);
-    ``notes``: caveats; ``evaluations``: batched period-map calls; ``lane_steps``: RK4 steps summed over
-    all lanes.
+    ``notes``: caveats; ``evaluations``: batched compiled calls (period maps, or whole Broyden solves of
+    many lanes); ``lane_steps``: RK4 steps summed over all lanes.
     """
 
     params: SystemParams

@@ -1,9 +1,9 @@
 """Compile or load the numba kernels of the default structures; ``python -m slosh_core.warmup`` prints the time.
 
 Structures: 6-DOF and 7-DOF (``y_free``), each with the ``'nm'`` and ``'full'`` truncation, over the
-default five modes. The first run in a fresh kernel cache compiles (~8 s per structure); later processes
-load numba's on-disk cache (``$SLOSH_KERNEL_DIR``, default ``~/.cache/slosh/kernels``). Run it when a
-container or server starts so that the first request does not pay the compile.
+default five modes. The first run in a fresh kernel cache compiles (10–25 s per structure, ~75 s for all
+four on 2 cores); later processes load numba's on-disk cache (``$SLOSH_KERNEL_DIR``, default
+``~/.cache/slosh/kernels``). Run it when a container or server starts so that the first request does not pay the compile.
 """
 
 from __future__ import annotations
