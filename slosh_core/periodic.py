@@ -14,7 +14,13 @@ Numerics (see :class:`ShootingOptions`):
   one batched :func:`~slosh_core.engine.integrate_lanes` call, and positions and scaled velocities
   have comparable size (the state used inside this module is ``(P, P')``; results are converted back).
 - **Monodromy by central differences** over lanes: the base lane, ``±h`` along each state direction,
-  ``±δν`` (and ``±δE``) for the parameter derivatives, all in one call.
+  ``±δν`` (and ``±δE``) for the parameter derivatives, all in one call. They take the place of variational
+  equations integrated alongside: they differentiate the same discrete RK4 map without a second,
+  hand-derived set of equations; the baffle's damping grows as the square root of the wave amplitude
+  (Miles), whose derivative is infinite at zero amplitude, where differences stay finite; and the
+  reflection symmetry below holds exactly. Accuracy (System A, ``ν_x`` 0.9, ``E_ex`` 0.005): multipliers
+  change by 1e-9 from ``h = 1e-5`` to 1e-6 and by 2e-10 from 1e-6 to 1e-7 (round-off), so ~3e-11 at the
+  default 1e-6; at small ``E_ex`` they equal the exact RK4 map of the linear system to 2e-9 (tests).
 - **Reflection symmetry.** ``y → -y`` on the nonplanar coordinates ``(Y, q2, q5)`` (Y and the ``sin``
   modes) maps solutions to solutions, so the planar subspace is invariant. At a planar orbit the
   monodromy is block-diagonal; with central differences it is so *exactly* in floating point (the
