@@ -28,6 +28,9 @@ def lazy_tabs(session: AppSession, views=VIEWS) -> pn.Tabs:
     tabs = pn.Tabs(*((name, holder) for (name, _), holder in zip(views, holders)), sizing_mode="stretch_width")
 
     def open_tab(*_events):
+        if not 0 <= tabs.active < len(views):  # e.g. a hand-edited link's tab=9: show the first tab
+            tabs.active = 0
+            return
         name, view = views[tabs.active]
         holder = holders[tabs.active]
         if not holder.objects:
@@ -39,14 +42,18 @@ def lazy_tabs(session: AppSession, views=VIEWS) -> pn.Tabs:
     return tabs
 
 
-def build_page(session: AppSession) -> pn.template.BootstrapTemplate:
-    """Return the page: controls in the sidebar, one tab per view (built when first opened).
+def build_page(session: AppSession, location=None) -> pn.template.BootstrapTemplate:
+    """Return the page: controls in the sidebar, one tab per view (built when first opened); the open tab
+    travels in the URL of ``location`` (default: the page's) as ``tab``.
 
     Bootstrap rather than Fast: the Fast design fetches its font from Google, which an offline classroom
     cannot reach. No global busy indicator: every toggle of it re-lays out the page in the browser, which
     takes longer than a run.
     """
     tabs = lazy_tabs(session)
+    location = location if location is not None else pn.state.location
+    if location is not None:
+        location.sync(tabs, {"active": "tab"})  # a link opens the tab it was copied on
     return pn.template.BootstrapTemplate(title=TITLE, sidebar=[controls(session.state)], main=[tabs],
                                          sidebar_width=330, header_background="#1f4e79", busy_indicator=None)
 

@@ -8,7 +8,8 @@
   describes what the plots show.
 - The Response and Bifurcation tabs' analyses (:mod:`app.studies`) run in the analysis pool
   (:mod:`app.jobs`) and only while their tab is open (:meth:`AppSession.show_view`).
-- :meth:`connect` puts the parameters in the URL and stops the background work when the session closes.
+- :meth:`connect` puts the parameters and analysis settings in the URL and stops the background work when the
+  session closes.
 """
 
 from __future__ import annotations
@@ -38,6 +39,13 @@ LIVE_WINDOW = 300.0
 
 URL_PARAMETERS = {name: name for name in (*INPUT_FIELDS, "mode")}
 """State fields carried by the page's URL (the preset follows from them)."""
+
+ANALYSIS_URL_PARAMETERS = {"nu_from": "nu_from", "nu_to": "nu_to", "nu_step": "nu_step", "t_per": "t_per",
+                           "dt": "sweep_dt", "E_from": "E_from", "E_to": "E_to", "E_count": "E_count"}
+"""Analysis settings carried by the URL (the sweeps' ``dt`` as ``sweep_dt``: ``dt`` is the run's step)."""
+
+RESPONSE_URL_PARAMETERS = {"compare": "compare", "overlay": "overlay"}
+"""Response-tab choices carried by the URL."""
 
 
 def live_rows(dt: float) -> int:
@@ -99,10 +107,14 @@ class AppSession(param.Parameterized):
         self._on_mode()
 
     def connect(self, location=None) -> None:
-        """Sync the parameters with the URL (``location`` defaults to the page's) and clean up on close."""
+        """Sync the parameters, the analysis settings and the Response tab's choices with the URL (``location``
+        defaults to the page's), so that a link reproduces the page; clean up on close."""
         location = location if location is not None else pn.state.location
         if location is not None:
+            # the state first: its preset sets the analysis settings, which the link's own then override
             location.sync(self.state, URL_PARAMETERS, on_error=self._url_rejected)
+            location.sync(self.analysis, ANALYSIS_URL_PARAMETERS, on_error=self._url_rejected)
+            location.sync(self.response, RESPONSE_URL_PARAMETERS, on_error=self._url_rejected)
         if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
             pn.state.on_session_destroyed(lambda _context: self.close())
 

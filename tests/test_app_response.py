@@ -17,6 +17,7 @@ import numpy as np
 import panel as pn
 import pytest
 from bokeh.events import Tap
+from panel.io.location import Location
 
 import app.jobs as app_jobs
 import slosh_core.sweep as core_sweep
@@ -350,6 +351,43 @@ def test_page_builds_the_first_tab_only_and_the_others_when_opened():
     assert queued(executor, SweepRequest)
     tabs.active = 0
     assert not s.response.active and holders[1].objects  # built once, kept
+    s.close()
+
+
+def test_a_link_restores_the_analysis_settings_and_the_open_tab():
+    executor = ManualExecutor()
+    s = AppSession(executor=executor, dispatch=run_inline, clock=ManualClock())
+    location = Location(search="?preset=B&nu_from=0.6&nu_to=0.8&nu_step=0.01&sweep_dt=0.05&t_per=500"
+                               "&E_count=12&compare=baffle&overlay=false&tab=1")
+    s.connect(location=location)  # in the order of the served page: link, page, start
+    page = build_page(s, location=location)
+    s.start()
+    a = s.analysis
+    got = (a.nu_from, a.nu_to, a.nu_step, a.dt, a.t_per, a.E_count, s.response.compare, s.response.overlay)
+    assert got == (0.6, 0.8, 0.01, 0.05, 500.0, 12, "baffle", False)
+    assert s.state.dt != 0.05  # the sweeps' step is not the run's
+    tabs = next(iter(page.main[0].select(pn.Tabs)))
+    assert tabs.active == 1 and tabs.objects[1].objects and s.response.active
+    request = queued(executor, SweepRequest)[-1][1]
+    assert (request.nu_from, request.nu_step, request.dt, request.t_per, request.compare) == (0.6, 0.01, 0.05, 500.0,
+                                                                                              "baffle")
+    # and back: a change of a setting or of the tab shows in the link
+    a.E_to = 0.02
+    tabs.active = 2
+    assert location.query_params["E_to"] == 0.02 and location.query_params["tab"] == 2
+    s.close()
+
+
+def test_a_hand_edited_link_with_bad_analysis_values_says_so_and_keeps_the_defaults():
+    s = AppSession(executor=ManualExecutor(), dispatch=run_inline, clock=ManualClock())
+    location = Location(search="?nu_step=-1&compare=everything&tab=9")
+    s.connect(location=location)
+    page = build_page(s, location=location)
+    s.start()
+    assert s.analysis.nu_step == 0.005 and s.response.compare == "none"
+    assert "could not be applied" in s.message
+    tabs = next(iter(page.main[0].select(pn.Tabs)))
+    assert tabs.active == 0 and tabs.objects[0].objects
     s.close()
 
 
