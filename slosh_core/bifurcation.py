@@ -112,8 +112,8 @@ class BifurcationDiagram:
     ``(nu_lo, nu_hi)`` next to a pitchfork where a stable swirl coexists with the stable planar response
     (between the pitchfork and a fold of the swirl: up and down sweeps jump at different ``ν_x``);
     ``notes``: caveats;
-    ``evaluations``: batched period-map calls used; ``lane_steps``: RK4 steps summed over all lanes (the
-    work, independent of the machine).
+    ``evaluations``: compiled calls used (batched period maps, or runs of corrector iterations);
+    ``lane_steps``: RK4 steps summed over all lanes (the work, independent of the machine).
     """
 
     params: SystemParams

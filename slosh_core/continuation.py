@@ -5,9 +5,9 @@ A branch is a curve of fixed points ``u = (y, p)`` of the period map, ``G(y, p) 
 coordinates (the planar response; the nonplanar ones stay exactly zero) or all of them (the swirling
 response). Each step predicts along the unit tangent ``t`` and corrects on the hyperplane
 ``t·(u - u_k) = Δs`` (Keller), so folds are passed. The corrector is quasi-Newton: it starts from the previous
-point's Jacobian and Broyden updates (one lane per iteration) that falls back to Newton; at every converged point the full
-monodromy is computed (central differences, one batched call), which gives the tangent and the
-Floquet multipliers.
+point's Jacobian and Broyden updates it (the iterations run compiled, one lane), falling back to a fresh
+Jacobian when they stall; at every converged point the full monodromy is computed (central differences,
+one batched call), which gives the tangent and the Floquet multipliers.
 
 Test functions, evaluated at every point, locate special points between two points by the Illinois
 method along the arclength (each trial point corrected onto the curve):
@@ -220,43 +220,55 @@ class Continuation:
         """Return ``(u, iterations)`` solving ``G(u) = 0``, ``c·u = value``.
 
         Quasi-Newton: starts from the Jacobian ``J`` (the previous point's) and applies Broyden's rank-one
-        update after each iteration (one lane per iteration); the Jacobian is recomputed by central
-        differences when there is none or the iteration stalls.
+        update after each iteration; the Jacobian is recomputed by central differences (here, one batched
+        call) when there is none or the iteration stalls (the residual failing to halve twice running). The
+        Broyden iterations in between run compiled, one call until convergence or a stall
+        (:meth:`~slosh_core.periodic.PeriodMap.corrector`). ``iterations`` counts the maps evaluated, less one.
         """
         o = self.options
         tol = self.pmap.options.tol
+        m = self.m
         u = np.array(u, dtype=float)
-        A = None if J is None else np.vstack([J, c])
-        last = math.inf
-        r_old = du = None
-        stalled = 0
-        for it in range(o.max_iter + 1):
-            y, p = self.state(u)
-            refresh = A is None or stalled >= 2
-            lin = self._lin(y, p, full=refresh)
-            if not lin.ok:
-                raise ConvergenceError(f"the period map failed at p = {p:.6g}")
-            r = (lin.yT - y)[self.free]
-            err = float(np.max(np.abs(r)))
-            if not math.isfinite(err) or err > 10.0:
+        c = np.ascontiguousarray(c, dtype=float)
+        A = None if J is None else np.ascontiguousarray(np.vstack([J, c]))
+        # carried between the compiled calls: last residual, last step, residual norm, stall count, has a step
+        memory = np.zeros(2 * m + 4)
+        memory[2 * m + 1] = math.inf
+        maps, budget, last = 0, o.max_iter + 1, math.inf
+        while maps < budget:
+            if A is None or memory[2 * m + 2] >= 2:
+                y, p = self.state(u)
+                lin = self._lin(y, p, full=True)
+                maps += 1
+                if not lin.ok:
+                    raise ConvergenceError(f"the period map failed at p = {p:.6g}")
+                r = (lin.yT - y)[self.free]
+                err = float(np.max(np.abs(r)))
+                if not math.isfinite(err) or err > 10.0:
+                    break
+                last = err
+                if err < tol and abs(c @ u - value) < 1e-12:
+                    return u, maps - 1
+                A = np.ascontiguousarray(np.vstack([self.jacobian(lin), c]))
+                try:
+                    du = -np.linalg.solve(A, np.append(r, c @ u - value))
+                except np.linalg.LinAlgError:
+                    break
+                u += du
+                memory[:m], memory[m:2 * m + 1] = r, du
+                memory[2 * m + 1:] = err, 0.0, 1.0
+                continue
+            check_cancel(self.cancel)
+            code, done, last = self.pmap.corrector(u, self.free, self.par == "nu", self.fixed, A, c, value, tol,
+                                                   budget - maps, memory)
+            self.evaluations += 1
+            maps += done
+            if code == 1:
+                return u, maps - 1
+            if code == 2:
+                raise ConvergenceError(f"the period map failed at p = {u[-1]:.6g}")
+            if code in (3, 4):
                 break
-            if err < tol and abs(c @ u - value) < 1e-12:
-                return u, it
-            if refresh:
-                A = np.vstack([self.jacobian(lin), c])
-                stalled = 0
-            elif du is not None:
-                # Broyden: A du = change of the residual (the constraint row is linear and exact)
-                dr = r - r_old
-                A[:-1] += np.outer(dr - A[:-1] @ du, du) / (du @ du)
-                stalled = stalled + 1 if err > 0.5 * last else 0
-            last = err
-            r_old = r
-            try:
-                du = -np.linalg.solve(A, np.append(r, c @ u - value))
-            except np.linalg.LinAlgError:
-                break
-            u = u + du
         y, p = self.state(u)
         raise ConvergenceError(f"the corrector did not converge near p = {p:.6g} (residual {last:.3g})")
 

@@ -506,6 +506,115 @@ def broyden_lanes(lanes, Y, c, dt, n_steps, bound, free, A, tol, max_iter, state
                 dy[i] = -dy[i]
                 r_old[i] = r[i]
                 yb[free[i]] += dy[i]
+
+
+@njit(cache=True, nogil=True)
+def scaled_rows(A0, A1, A2, i_force, i_ref, nu1, nus, Es, out):
+    """Write the coefficient rows of the scaled-time equations (tau = nu_x t) for lanes (nus[b], Es[b]) into out[b]:
+    A0 + A1/nu + A2/nu^2, the forcing slot E/nu^2, the baffle's reference frequency 1 if forced, else nu1/nu."""
+    for b in range(nus.shape[0]):
+        inv = 1.0 / nus[b]
+        inv2 = inv * inv
+        for k in range(A0.shape[0]):
+            out[b, k] = A0[k] + inv * A1[k] + inv2 * A2[k]
+        out[b, i_force] = Es[b] * inv2
+        out[b, i_ref] = 1.0 if Es[b] > 0 else nu1 * inv
+
+
+@njit(cache=True, nogil=True)
+def arclength_broyden(u, free, A0, A1, A2, i_force, i_ref, nu1, par_nu, fixed, dt, n_steps, bound, A, cvec, value,
+                      tol, max_iter, memory, info):
+    """Broyden iterations of the corrector G(u) = 0, cvec . u = value, u = (y[free], p), G = y(2 pi) - y over free.
+
+    p is nu_x (par_nu) or E_ex, the other one is fixed; y is zero off free. A ((m+1) x (m+1)): Jacobian rows of
+    G then cvec, updated in place, as u is. memory = (r_old[0:m], du[m:2m+1], last, stalled, has_du) carries
+    the iteration across calls. Stops with info[0] = 1 converged (max |G| < tol, |cvec . u - value| < 1e-12;
+    u not moved), 2 failed run, 3 residual not finite or > 10, 4 singular matrix, 5 stalled twice (after its
+    step: the caller refreshes A), 0 after max_iter maps; info[1] = maps evaluated, info[2] = last residual.
+    """
+    m = free.shape[0]
+    work = np.zeros((1, {n2}))
+    y = np.zeros({n2})
+    t0 = np.zeros(1)
+    rec = np.zeros((1, 1, {n2}))
+    amp = np.zeros((1, {n} + 1))
+    rad = np.zeros((1, {n}))
+    status = np.zeros(1, dtype=np.int64)
+    t_stop = np.zeros(1)
+    row = np.empty((1, A0.shape[0]))
+    nus = np.empty(1)
+    Es = np.empty(1)
+    r = np.empty(m)
+    rhs = np.empty(m + 1)
+    step = np.empty(m + 1)
+    w = np.empty(m)
+    no_record = np.int64(0)
+    info[0] = 0.0
+    info[1] = 0.0
+    for it in range(max_iter):
+        for i in range(m):
+            y[free[i]] = u[i]
+        p = u[m]
+        if par_nu:
+            nus[0], Es[0] = p, fixed
+        else:
+            nus[0], Es[0] = fixed, p
+        if not (nus[0] > 0.0 and Es[0] >= 0.0):
+            info[0] = 2.0
+            return
+        scaled_rows(A0, A1, A2, i_force, i_ref, nu1, nus, Es, row)
+        for i in range({n2}):
+            work[0, i] = y[i]
+        t0[0] = 0.0
+        status[0] = 0
+        rk4_lanes(work, t0, row, dt, n_steps, bound, no_record, rec, n_steps + 1, amp, rad, status, t_stop)
+        info[1] += 1.0
+        if status[0] != 0:
+            info[0] = 2.0
+            return
+        err = 0.0
+        for i in range(m):
+            r[i] = work[0, free[i]] - y[free[i]]
+            err = max(err, abs(r[i]))
+        info[2] = err
+        if not (err <= 10.0):
+            info[0] = 3.0
+            return
+        cu = -value
+        for i in range(m + 1):
+            cu += cvec[i] * u[i]
+        if err < tol and abs(cu) < 1e-12:
+            info[0] = 1.0
+            return
+        if memory[2 * m + 3] > 0.0:
+            # Broyden on the rows of G: A du = change of the residual (the constraint row is linear and exact)
+            dd = 0.0
+            for j in range(m + 1):
+                dd += memory[m + j] * memory[m + j]
+            for i in range(m):
+                s = r[i] - memory[i]
+                for j in range(m + 1):
+                    s -= A[i, j] * memory[m + j]
+                w[i] = s / dd
+            for i in range(m):
+                for j in range(m + 1):
+                    A[i, j] += w[i] * memory[m + j]
+            memory[2 * m + 2] = memory[2 * m + 2] + 1.0 if err > 0.5 * memory[2 * m + 1] else 0.0
+        memory[2 * m + 1] = err
+        for i in range(m):
+            memory[i] = r[i]
+            rhs[i] = r[i]
+        rhs[m] = cu
+        if lu_solve(A, rhs, step) != 0:
+            info[0] = 4.0
+            return
+        for j in range(m + 1):
+            memory[m + j] = -step[j]
+            u[j] -= step[j]
+        memory[2 * m + 3] = 1.0
+        if memory[2 * m + 2] >= 2.0:
+            info[0] = 5.0
+            return
 '''
 
 
@@ -534,6 +643,14 @@ class Kernel:
     @property
     def broyden_lanes(self):
         return self.module.broyden_lanes
+
+    @property
+    def arclength_broyden(self):
+        return self.module.arclength_broyden
+
+    @property
+    def scaled_rows(self):
+        return self.module.scaled_rows
 
     @property
     def rhs(self):

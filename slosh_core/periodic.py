@@ -172,24 +172,23 @@ class PeriodMap:
         self.steps = self.options.steps_per_period
         self._rk4 = kernel.rk4_lanes
         self._broyden = kernel.broyden_lanes
+        self._arclength = kernel.arclength_broyden
+        self._scaled_rows = kernel.scaled_rows
         self.lane_steps = 0
         self.dtau = TWO_PI / self.steps
 
     # ------------------------------------------------------------------ coefficients and state scaling
     def rows(self, nu, E) -> np.ndarray:
         """Return coefficient rows (B, n_terms) of the scaled-time equations for ``ν_x = nu``, ``E_ex = E``."""
-        nu = np.asarray(nu, dtype=float).reshape(-1)
+        nu = np.ascontiguousarray(np.asarray(nu, dtype=float).reshape(-1))
         E = np.asarray(E, dtype=float)
-        E = np.full(nu.shape, float(E)) if E.ndim == 0 else E.reshape(-1)
+        E = np.full(nu.shape, float(E)) if E.ndim == 0 else np.ascontiguousarray(E.reshape(-1))
         if not nu.min() > 0 or not np.isfinite(nu.max()):
             raise ValueError(f"nu_x = {nu!r} is not allowed: it must be finite and > 0")
         if not E.min() >= 0 or not np.isfinite(E.max()):
             raise ValueError(f"E_ex = {E!r} is not allowed: it must be finite and >= 0")
-        inv = 1.0 / nu
-        inv2 = inv * inv
-        r = self._A0 + inv[:, None] * self._A1 + inv2[:, None] * self._A2
-        r[:, self._force_x] = E * inv2
-        r[:, self._ref] = np.where(E > 0, 1.0, self._nu1 * inv)
+        r = np.empty((nu.size, self._A0.size))
+        self._scaled_rows(self._A0, self._A1, self._A2, self._force_x, self._ref, self._nu1, nu, E, r)
         return r
 
     def to_physical(self, y: np.ndarray, nu: float) -> np.ndarray:
@@ -266,6 +265,27 @@ class PeriodMap:
             work(lanes)
         self.lane_steps += int(maps.sum()) * self.steps
         return y, jac, state, maps
+
+    def corrector(self, u: np.ndarray, cols: np.ndarray, par_nu: bool, fixed: float, jac: np.ndarray,
+                  c: np.ndarray, value: float, tol: float, max_iter: int, memory: np.ndarray) -> tuple[int, int, float]:
+        """Run Broyden iterations of a pseudo-arclength corrector on one lane, compiled; return
+        ``(code, maps, residual)``.
+
+        Unknowns ``u = (y[cols], p)`` (updated in place), ``p`` the continuation parameter (``ν_x`` if
+        ``par_nu``, else ``E_ex``; the other one is ``fixed``); equations ``y(2π) - y = 0`` over ``cols``
+        and ``c·u = value``; ``jac`` the (m+1)×(m+1) matrix whose Broyden updates it keeps (in place);
+        ``memory`` (2m+4) the last residual, step, residual norm, stall count and whether there was a step,
+        carried between calls. ``code``: 1 converged, 2 the map failed, 3 residual above 10 or not finite,
+        4 singular matrix, 5 stalled twice (a fresh Jacobian is due), 0 out of iterations.
+        """
+        info = np.zeros(3)
+        self._arclength(u, np.ascontiguousarray(cols, dtype=np.int64), self._A0, self._A1, self._A2, self._force_x,
+                        self._ref, self._nu1, bool(par_nu), float(fixed), self.dtau, self.steps,
+                        self.options.amplitude_bound, jac, np.ascontiguousarray(c, dtype=float), float(value),
+                        float(tol), int(max_iter), memory, info)
+        maps = int(info[1])
+        self.lane_steps += maps * self.steps
+        return int(info[0]), maps, float(info[2])
 
     def linearize(self, points, cols=None, d_nu: bool = False, d_E: bool = False) -> list[Linearization]:
         """Evaluate the period map at each ``(y0, ν_x, E_ex)`` of ``points`` with central differences.

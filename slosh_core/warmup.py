@@ -23,7 +23,8 @@ STRUCTURES: dict[str, dict] = {
 
 def warmup(structures=None) -> dict[str, float]:
     """Return seconds per structure name spent compiling/loading its kernels (``rk4_lanes``, ``rhs``, ``eta``,
-    and ``broyden_lanes`` of the shooting method, with the argument types :mod:`~slosh_core.periodic` uses)."""
+    and the shooting method's ``scaled_rows``, ``broyden_lanes`` and ``arclength_broyden``, with the argument types
+    :mod:`~slosh_core.periodic` uses)."""
     import numpy as np
 
     from .engine import integrate_lanes
@@ -45,7 +46,11 @@ def warmup(structures=None) -> dict[str, float]:
         kernel.module.eta(y[0], c)
         pmap = PeriodMap(p)
         f = pmap.planar
-        pmap.broyden(pmap.linear_guess(0.9, 0.001)[None], pmap.rows([0.9], 0.001), -np.eye(f.size)[None], f, 1e-9, 1)
+        y = pmap.linear_guess(0.9, 0.001)
+        pmap.broyden(y[None], pmap.rows([0.9], 0.001), -np.eye(f.size)[None], f, 1e-9, 1)
+        c_p = np.eye(f.size + 1)[-1]
+        pmap.corrector(np.append(y[f], 0.9), f, True, 0.001, -np.eye(f.size + 1), c_p, 0.9, 1e-9, 1,
+                       np.zeros(2 * f.size + 4))
         out[name] = time.perf_counter() - t0
     return out
 

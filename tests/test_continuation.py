@@ -109,3 +109,49 @@ def test_options_are_validated():
         ContinuationOptions(dp_max=0.0)
     with pytest.raises(ValueError, match="par"):
         Continuation(PeriodMap(preset("A")), par="h")
+
+
+def test_scaled_rows_compiled_are_the_scaled_time_coefficients():
+    pm = PeriodMap(preset("A", baffle=True, baffle_w=1.0))
+    nus, Es = np.array([0.5, 0.9, 1.3, 0.9]), np.array([0.01, 0.0, 0.004, 1e-9])
+    rows = pm.rows(nus, Es)
+    inv = 1.0 / nus
+    want = pm._A0 + inv[:, None] * pm._A1 + (inv * inv)[:, None] * pm._A2
+    want[:, pm._force_x] = Es * inv * inv
+    want[:, pm._ref] = np.where(Es > 0, 1.0, pm._nu1 * inv)  # the estimator's frequency: ν_x when forced
+    assert np.array_equal(rows, want)
+    with pytest.raises(ValueError, match="nu_x"):
+        pm.rows([0.9, -1.0], 0.01)
+
+
+@pytest.mark.parametrize("par", ["nu", "E"])
+def test_compiled_corrector_lands_on_the_orbit_and_reports_failures(par):
+    p = preset("A")
+    pm = PeriodMap(p)
+    nu, E = 0.93, 0.006
+    c = Continuation(pm, planar=True, par=par, fixed=E if par == "nu" else nu)
+    first = c.start(None, nu if par == "nu" else E)
+    u0 = c.unknowns(first.y, nu if par == "nu" else E)
+    J = c.jacobian(first.lin)
+    # fix the parameter 1 % away: the corrector must find the orbit there, as Newton does
+    p1 = u0[-1] * 1.01
+    e_p = np.zeros(c.m + 1)
+    e_p[-1] = 1.0
+    u, iterations = c.correct(u0 + 0.0, e_p, p1, J)
+    ref = newton(pm, first.y, *((p1, E) if par == "nu" else (nu, p1)))[0]
+    np.testing.assert_allclose(c.state(u)[0], ref, atol=1e-9)
+    assert u[-1] == pytest.approx(p1, abs=1e-12) and 1 <= iterations <= 10
+    # the compiled iterations' codes
+    A = np.ascontiguousarray(np.vstack([J, e_p]))
+    memory = np.zeros(2 * c.m + 4)
+    assert pm.corrector(u0.copy(), c.free, par == "nu", c.fixed, A.copy(), e_p, p1, 1e-10, 1, memory)[:2] == (0, 1)
+    assert pm.corrector(u0.copy(), c.free, par == "nu", c.fixed, np.zeros_like(A), e_p, p1, 1e-10, 5,
+                        np.zeros(2 * c.m + 4))[:2] == (4, 1)
+    bad = u0.copy()
+    bad[-1] = -1.0  # a negative frequency or amplitude: the map is not run
+    assert pm.corrector(bad, c.free, par == "nu", c.fixed, A.copy(), e_p, -1.0, 1e-10, 5,
+                        np.zeros(2 * c.m + 4))[:2] == (2, 0)
+    done = u.copy()
+    assert pm.corrector(done, c.free, par == "nu", c.fixed, A.copy(), e_p, p1, 1e-8, 5,
+                        np.zeros(2 * c.m + 4))[:2] == (1, 1)
+    assert np.array_equal(done, u)  # converged: not moved
