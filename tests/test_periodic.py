@@ -126,8 +126,9 @@ def test_cancelled_stability_is_a_cancelled_job():
         bifurcation_points(preset("A"), 0.8, 1.0, cancel=token)
 
 
-def test_compiled_broyden_finds_the_newton_orbit_for_every_lane_and_reports_failures():
-    p = preset("A")
+@pytest.mark.parametrize("variant", [{}, {"y_free": True}])
+def test_compiled_broyden_finds_the_newton_orbit_for_every_lane_and_reports_failures(variant):
+    p = preset("A", **variant)
     pm = PeriodMap(p)
     f = pm.planar
     nus, Es = np.array([0.85, 0.9, 0.95, 1.0, 0.9, 0.9]), np.array([0.004, 0.005, 0.008, 0.006, 0.005, 0.005])
@@ -141,7 +142,7 @@ def test_compiled_broyden_finds_the_newton_orbit_for_every_lane_and_reports_fail
     assert maps[5] == 1 and maps[4] == 1 and np.all(maps[:4] >= 3)
     assert pm.lane_steps - before == maps.sum() * pm.steps
     for i in range(4):
-        ref = periodic_orbit(p.replace(nu_x=float(nus[i]), E_ex=float(Es[i])))
+        ref = periodic_orbit(p.replace(nu_x=float(nus[i]), E_ex=float(Es[i])), planar=True)
         np.testing.assert_allclose(pm.to_physical(out[i], nus[i]), ref.y0, atol=1e-9)
         assert np.all(out[i, pm.nonplanar] == 0.0)
     # out of iterations: state 0, the guess moved but not converged
