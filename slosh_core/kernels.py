@@ -413,6 +413,19 @@ def rk4_lanes(y, t0, c, dt, n_steps, bound, record_every, out, tail_start, amp_m
 _BROYDEN_SOURCE = '''
 
 @njit(cache=True, nogil=True)
+def one_period(y, row, dt, n_steps, bound, out):
+    """Integrate state y (not modified) by n_steps RK4 steps of dt from t = 0 with coefficients row (1, n_terms),
+    into out (1, {n2}); return the lane's status (0 ok, see rk4_lanes)."""
+    for i in range({n2}):
+        out[0, i] = y[i]
+    status = np.zeros(1, dtype=np.int64)
+    no_record = np.int64(0)  # typed, not a literal: a literal argument would compile rk4_lanes a second time
+    rk4_lanes(out, np.zeros(1), row, dt, n_steps, bound, no_record, np.zeros((1, 1, {n2})), n_steps + 1,
+              np.zeros((1, {n} + 1)), np.zeros((1, {n})), status, np.zeros(1))
+    return status[0]
+
+
+@njit(cache=True, nogil=True)
 def lu_solve(A, r, x):
     """Solve A x = r (m x m, partial pivoting; A and r are not modified); return 0, or 1 if A is singular."""
     m = r.shape[0]
@@ -454,28 +467,17 @@ def broyden_lanes(lanes, Y, c, dt, n_steps, bound, free, A, tol, max_iter, state
     """
     m = free.shape[0]
     work = np.empty((1, {n2}))
-    t0 = np.zeros(1)
-    rec = np.zeros((1, 1, {n2}))
-    amp = np.zeros((1, {n} + 1))
-    rad = np.zeros((1, {n}))
-    status = np.zeros(1, dtype=np.int64)
-    t_stop = np.zeros(1)
     r = np.empty(m)
     r_old = np.empty(m)
     dy = np.zeros(m)
     u = np.empty(m)
-    no_record = np.int64(0)  # typed, not a literal: a literal argument would compile rk4_lanes a second time
     for b in lanes:
         Ab = A[b]
         yb = Y[b]
         for it in range(max_iter):
-            for i in range({n2}):
-                work[0, i] = yb[i]
-            t0[0] = 0.0
-            status[0] = 0
-            rk4_lanes(work, t0, c[b:b + 1], dt, n_steps, bound, no_record, rec, n_steps + 1, amp, rad, status, t_stop)
+            code = one_period(yb, c[b:b + 1], dt, n_steps, bound, work)
             maps[b] += 1
-            if status[0] != 0:
+            if code != 0:
                 state[b] = 2
                 break
             err = 0.0
@@ -535,12 +537,6 @@ def arclength_broyden(u, free, A0, A1, A2, i_force, i_ref, nu1, par_nu, fixed, d
     m = free.shape[0]
     work = np.zeros((1, {n2}))
     y = np.zeros({n2})
-    t0 = np.zeros(1)
-    rec = np.zeros((1, 1, {n2}))
-    amp = np.zeros((1, {n} + 1))
-    rad = np.zeros((1, {n}))
-    status = np.zeros(1, dtype=np.int64)
-    t_stop = np.zeros(1)
     row = np.empty((1, A0.shape[0]))
     nus = np.empty(1)
     Es = np.empty(1)
@@ -548,7 +544,6 @@ def arclength_broyden(u, free, A0, A1, A2, i_force, i_ref, nu1, par_nu, fixed, d
     rhs = np.empty(m + 1)
     step = np.empty(m + 1)
     w = np.empty(m)
-    no_record = np.int64(0)
     info[0] = 0.0
     info[1] = 0.0
     for it in range(max_iter):
@@ -563,13 +558,9 @@ def arclength_broyden(u, free, A0, A1, A2, i_force, i_ref, nu1, par_nu, fixed, d
             info[0] = 2.0
             return
         scaled_rows(A0, A1, A2, i_force, i_ref, nu1, nus, Es, row)
-        for i in range({n2}):
-            work[0, i] = y[i]
-        t0[0] = 0.0
-        status[0] = 0
-        rk4_lanes(work, t0, row, dt, n_steps, bound, no_record, rec, n_steps + 1, amp, rad, status, t_stop)
+        code = one_period(y, row, dt, n_steps, bound, work)
         info[1] += 1.0
-        if status[0] != 0:
+        if code != 0:
             info[0] = 2.0
             return
         err = 0.0
@@ -626,9 +617,16 @@ def kernel_dir() -> Path:
     return path
 
 
+KERNEL_FUNCTIONS = ("rk4_lanes", "one_period", "broyden_lanes", "arclength_broyden", "scaled_rows", "rhs", "eta")
+"""The compiled functions of a kernel module: RK4 over lanes and over one period of one lane, the shooting
+method's Broyden solves (over lanes; one pseudo-arclength corrector), the scaled-time coefficient rows, the
+right-hand side, the wave height."""
+
+
 @dataclass(frozen=True)
 class Kernel:
-    """A compiled kernel module for one structure: ``rk4_lanes``, ``broyden_lanes``, ``rhs``, ``eta``, its ``terms``."""
+    """A compiled kernel module for one structure, its ``terms``, and its functions :data:`KERNEL_FUNCTIONS` as
+    attributes."""
 
     key: tuple
     terms: tuple[Term, ...]
@@ -636,25 +634,11 @@ class Kernel:
     module: object
     path: str
 
-    @property
-    def rk4_lanes(self):
-        return self.module.rk4_lanes
-
-    @property
-    def broyden_lanes(self):
-        return self.module.broyden_lanes
-
-    @property
-    def arclength_broyden(self):
-        return self.module.arclength_broyden
-
-    @property
-    def scaled_rows(self):
-        return self.module.scaled_rows
-
-    @property
-    def rhs(self):
-        return self.module.rhs
+    def __getattr__(self, name: str):
+        # the compiled functions are the module's: kernel.rk4_lanes is kernel.module.rk4_lanes
+        if name in KERNEL_FUNCTIONS:
+            return getattr(self.module, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
 
 @lru_cache(maxsize=16)

@@ -43,7 +43,7 @@ def warmup(structures=None) -> dict[str, float]:
         y = np.zeros((1, 2 * kernel.ndof))
         integrate_lanes(p, y, 0.0, 1, 0.1, coefficients=c[None, :], threads=1)
         kernel.rhs(y[0], 0.0, c, np.empty(2 * kernel.ndof))
-        kernel.module.eta(y[0], c)
+        kernel.eta(y[0], c)
         pmap = PeriodMap(p)
         f = pmap.planar
         y = pmap.linear_guess(0.9, 0.001)
