@@ -1,10 +1,13 @@
 """The sidebar: preset, the main knobs, and an advanced section (model, damping, run, initial conditions).
 
 Sliders are linked through ``value_throttled``: the state changes when a slider is released, so dragging
-never queues stale work. The baffle sliders' ranges follow the tank (``w < a = d/2``, ``D ≤ h``).
+never queues stale work. The baffle sliders' ranges follow the tank (``w < a = d/2``, ``D ≤ h``). The
+Advanced card is filled when first opened.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import panel as pn
 
@@ -34,22 +37,49 @@ def _follow_tank(state: AppState, width: pn.widgets.FloatSlider, depth: pn.widge
     state.param.watch(update, ["d", "h"])
 
 
-def advanced(state: AppState) -> pn.Card:
-    """Return the collapsed card with the tank, liquid, model, modal damping, run and initial conditions."""
+def deferred_card(build: Callable[[], list], **card_options) -> pn.Card:
+    """Return a collapsed card whose contents ``build()`` makes when the card is first opened.
+
+    A collapsed card's contents are still sent to the browser: for the Advanced card, a dozen inputs with
+    their tooltips, about a fifth of what a page load costs the server, for a section most visitors never
+    open. Built on opening, the card shows the same widgets, a moment later, and only to those who open it.
+
+    They are built without a design of their own, as the page's first contents are: the template then styles
+    them as it styled those. (Built after the page, they would take the template's design as their own and
+    keep its stand-alone stylesheets: other input sizes and paragraph spacing than the rest of the sidebar.)
+    """
+    card = pn.Card(collapsed=True, **card_options)
+
+    def fill(*_events):
+        if not card.collapsed and not card.objects:
+            with pn.config.set(design=None):
+                contents = build()
+            card.objects = contents
+
+    card.param.watch(fill, "collapsed")
+    return card
+
+
+def advanced_inputs(state: AppState) -> list:
+    """Return the contents of the Advanced card: tank, liquid, model, modal damping, run, initial conditions."""
     grid = pn.GridBox(*(number_input(state, f) for f in ("d", "h", "mu", "nu1", "B0")), ncols=2)
     zetas = pn.GridBox(*(number_input(state, f) for f in ZETA_FIELDS), ncols=2)
     initial = pn.GridBox(*(number_input(state, f) for f in INITIAL_FIELDS), ncols=2)
     run = pn.Row(pn.widgets.IntInput.from_param(state.param.t_end, step=50, width=110),
                  pn.widgets.Select.from_param(state.param.dt, width=110))
-    return pn.Card(
+    return [
         pn.pane.Markdown("**Tank and liquid** (cm; μ, ν1, B0 nondimensional)", margin=(0, 5)), grid,
         pn.pane.Markdown("**Modal damping ratios**", margin=(0, 5)), zetas,
         pn.Row(pn.widgets.Select.from_param(state.param.truncation, width=110),
                pn.widgets.Select.from_param(state.param.baffle_formula, width=110)),
         pn.pane.Markdown("**Run** (recompute mode) and **initial conditions** (units of d)", margin=(0, 5)),
         run, initial,
-        title="Advanced", collapsed=True, sizing_mode="stretch_width",
-    )
+    ]
+
+
+def advanced(state: AppState) -> pn.Card:
+    """Return the collapsed Advanced card (see :func:`advanced_inputs`), filled when first opened."""
+    return deferred_card(lambda: advanced_inputs(state), title="Advanced", sizing_mode="stretch_width")
 
 
 def controls(state: AppState) -> pn.Column:
