@@ -5,7 +5,7 @@ from __future__ import annotations
 from bokeh.layouts import gridplot
 from bokeh.models import ColumnDataSource, DataRange1d, GridPlot
 
-from .plotting import COLORS, line_figure
+from .plotting import COLORS, AxisStyle, line_figure
 
 HISTORY_COLUMNS = ("X", "q1", "q2", "q3", "q4", "q5", "eta")
 """The paper's Fig. 2 a–g, in its order."""
@@ -17,12 +17,12 @@ AXIS_HEIGHT = 40
 
 def time_histories(source: ColumnDataSource) -> GridPlot:
     """Return the stacked time histories of ``source``; they share one t range, so they pan and zoom together."""
-    t_range = DataRange1d(range_padding=0)
+    t_range, style = DataRange1d(range_padding=0), AxisStyle()
     figures = []
     for name in HISTORY_COLUMNS:
         last = name == HISTORY_COLUMNS[-1]
-        fig = line_figure(source, "t", name, COLORS[name], x_range=t_range, sizing_mode="stretch_width",
-                          height=PANEL_HEIGHT + (AXIS_HEIGHT if last else 0), x_axis_label="t" if last else None)
-        fig.xaxis.visible = last
+        fig = line_figure(source, "t", name, COLORS[name], x_range=t_range, style=style,
+                          sizing_mode="stretch_width", height=PANEL_HEIGHT + (AXIS_HEIGHT if last else 0),
+                          x_label="t", x_axis=last)
         figures.append(fig)
     return gridplot([[f] for f in figures], sizing_mode="stretch_width", toolbar_location="above")

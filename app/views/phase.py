@@ -5,12 +5,14 @@ from __future__ import annotations
 from bokeh.layouts import gridplot
 from bokeh.models import ColumnDataSource, GridPlot
 
-from .plotting import COLORS, line_figure
+from .plotting import COLORS, AxisStyle, line_figure
 
 PHASE_PAIRS = (("q2", "dq2"), ("q5", "dq5"))
 
 
 def phase_portraits(source: ColumnDataSource) -> GridPlot:
     """Return the nonplanar modes' phase portraits of ``source``, one above the other."""
-    figures = [line_figure(source, q, v, COLORS[q], width=330, height=300, x_axis_label=q) for q, v in PHASE_PAIRS]
+    style = AxisStyle()
+    figures = [line_figure(source, q, v, COLORS[q], width=330, height=300, x_label=q, style=style)
+               for q, v in PHASE_PAIRS]
     return gridplot([[f] for f in figures], toolbar_location="above")

@@ -2,11 +2,30 @@
 
 All plots of the live view draw columns of the same source, so a finished run is one data update and a
 live piece is one ``stream`` for all nine of them.
+
+Every page load builds these figures anew (Bokeh models cannot be shared between documents), and each
+Bokeh model costs server time twice, to build and to serialize, so a figure is assembled from as few
+models as draws the same: see :class:`AxisStyle` and :func:`line_figure`.
 """
 
 from __future__ import annotations
 
-from bokeh.models import BasicTickFormatter, ColumnDataSource, DataRange1d, HoverTool, Range
+from dataclasses import dataclass, field
+
+from bokeh.models import (
+    AllLabels,
+    BasicTicker,
+    BasicTickFormatter,
+    ColumnDataSource,
+    DataRange1d,
+    GlyphRenderer,
+    Grid,
+    HoverTool,
+    Line,
+    LinearAxis,
+    LinearScale,
+    Range,
+)
 from bokeh.plotting import figure
 
 LABELS = {
@@ -22,15 +41,58 @@ COLORS = {"X": "#1f4e79", "eta": "#8c2d04", "q1": "#2c7fb8", "q2": "#d95f0e", "q
 TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
 
 
+@dataclass(frozen=True)
+class AxisStyle:
+    """The ticker, tick format, label policy and scale shared by all axes of a group of figures.
+
+    None of them holds per-plot state in BokehJS (a plot's frame clones its scale; tickers, formatters and
+    label policies are pure functions of the range they are given), so one set for a whole grid draws exactly
+    what one set per axis draws, with eight fewer models per figure to build and serialize. Use one style
+    per document: the models belong to the page that shows them.
+    """
+
+    ticker: BasicTicker = field(default_factory=lambda: BasicTicker(desired_num_ticks=5))
+    formatter: BasicTickFormatter = field(
+        default_factory=lambda: BasicTickFormatter(power_limit_low=-4))  # 0.0015, not 1.500e-3
+    labels: AllLabels = field(default_factory=AllLabels)
+    scale: LinearScale = field(default_factory=LinearScale)
+
+
+def add_axis(fig: figure, style: AxisStyle, dimension: int, label: str | None, shown: bool = True) -> LinearAxis | None:
+    """Add grid lines drawn in ``style`` along ``dimension`` and, if ``shown``, their linear axis (below for
+    ``dimension`` 0, left for 1); return the axis.
+
+    A hidden axis is left out rather than made invisible: the grid then takes its ticks from ``style`` itself and
+    draws the same lines. The grid is added before the axis, as ``figure`` does, so the figure is laid out the same.
+    """
+    if not shown:
+        fig.add_layout(Grid(dimension=dimension, ticker=style.ticker), "center")
+        return None
+    axis = LinearAxis(ticker=style.ticker, formatter=style.formatter, major_label_policy=style.labels)
+    if label:
+        axis.axis_label = label
+    fig.add_layout(Grid(dimension=dimension, axis=axis), "center")
+    fig.add_layout(axis, "below" if dimension == 0 else "left")
+    return axis
+
+
 def line_figure(source: ColumnDataSource, x: str, y: str, color: str, x_range: Range | None = None,
+                x_label: str | None = None, x_axis: bool = True, style: AxisStyle | None = None,
                 **figure_options) -> figure:
-    """Return a figure drawing column ``y`` against column ``x`` of ``source``, with a hover readout."""
-    fig = figure(x_range=x_range or DataRange1d(), tools=TOOLS, toolbar_location="above",
-                 y_axis_label=LABELS[y], min_border_left=70, **figure_options)
-    fig.line(x, y, source=source, color=color, line_width=1.3)
+    """Return a figure drawing column ``y`` against column ``x`` of ``source``, with a hover readout (and an x
+    axis labelled ``x_label`` if ``x_axis``; its grid lines in any case).
+
+    Built without the models ``figure`` would add and the page never shows: no title (an empty one takes no
+    space), no per-axis tickers and formatters (``style``'s are shared), and no nonselection or muted copies
+    of the line (nothing on these plots selects or mutes; BokehJS derives them if it ever needs them).
+    """
+    style = style or AxisStyle()
+    fig = figure(x_range=x_range or DataRange1d(), tools=TOOLS, toolbar_location="above", title=None,
+                 x_axis_type=None, y_axis_type=None, min_border_left=70, **figure_options)
+    fig.x_scale = fig.y_scale = style.scale
+    add_axis(fig, style, 0, x_label, shown=x_axis)
+    add_axis(fig, style, 1, LABELS[y])
+    fig.renderers.append(GlyphRenderer(data_source=source, glyph=Line(x=x, y=y, line_color=color, line_width=1.3)))
     fig.add_tools(HoverTool(tooltips=[(LABELS[x], f"@{{{x}}}{{0.000}}"), (LABELS[y], f"@{{{y}}}{{0.0000}}")]))
     fig.toolbar.logo = None
-    for axis in (*fig.xaxis, *fig.yaxis):
-        axis.formatter = BasicTickFormatter(power_limit_low=-4)  # 0.0015, not 1.500e-3
-        axis.ticker.desired_num_ticks = 5
     return fig
