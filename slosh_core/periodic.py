@@ -246,8 +246,12 @@ class PeriodMap:
         y = np.array(y, dtype=float, ndmin=2)
         jac = np.array(jac, dtype=float)
         rows = np.ascontiguousarray(rows, dtype=float)
-        cols = np.ascontiguousarray(cols, dtype=np.int64)
-        B = y.shape[0]
+        cols = self._check_cols(cols)
+        B, m = y.shape[0], cols.size
+        # the kernel does not check bounds: wrong shapes are refused here, not read out of bounds
+        _check_shape("y", y, (B, 2 * self.n))
+        _check_shape("rows", rows, (B, self._A0.size))
+        _check_shape("jac", jac, (B, m, m))
         state = np.zeros(B, dtype=np.int64)
         maps = np.zeros(B, dtype=np.int64)
         solve = self._broyden
@@ -278,14 +282,29 @@ class PeriodMap:
         carried between calls. ``code``: 1 converged, 2 the map failed, 3 residual above 10 or not finite,
         4 singular matrix, 5 stalled twice (a fresh Jacobian is due), 0 out of iterations.
         """
+        cols = self._check_cols(cols)
+        c = np.ascontiguousarray(c, dtype=float)
+        m = cols.size
+        # the kernel does not check bounds, and updates u, jac and memory in place: refuse what it cannot use
+        for name, a, shape in (("u", u, (m + 1,)), ("jac", jac, (m + 1, m + 1)), ("c", c, (m + 1,)),
+                               ("memory", memory, (2 * m + 4,))):
+            _check_shape(name, a, shape)
+            if a is not c and not (a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable):
+                raise ValueError(f"{name} must be a writeable C-contiguous float64 array (it is updated in place)")
         info = np.zeros(3)
-        self._arclength(u, np.ascontiguousarray(cols, dtype=np.int64), self._A0, self._A1, self._A2, self._force_x,
-                        self._ref, self._nu1, bool(par_nu), float(fixed), self.dtau, self.steps,
-                        self.options.amplitude_bound, jac, np.ascontiguousarray(c, dtype=float), float(value),
+        self._arclength(u, cols, self._A0, self._A1, self._A2, self._force_x, self._ref, self._nu1, bool(par_nu),
+                        float(fixed), self.dtau, self.steps, self.options.amplitude_bound, jac, c, float(value),
                         float(tol), int(max_iter), memory, info)
         maps = int(info[1])
         self.lane_steps += maps * self.steps
         return int(info[0]), maps, float(info[2])
+
+    def _check_cols(self, cols) -> np.ndarray:
+        """Return ``cols`` as int64 state indices, refusing repeats and indices outside the state."""
+        cols = np.ascontiguousarray(cols, dtype=np.int64).reshape(-1)
+        if cols.size == 0 or cols.min() < 0 or cols.max() >= 2 * self.n or np.unique(cols).size != cols.size:
+            raise ValueError(f"cols = {cols.tolist()!r} must be distinct state indices in [0, {2 * self.n})")
+        return cols
 
     def linearize(self, points, cols=None, d_nu: bool = False, d_E: bool = False) -> list[Linearization]:
         """Evaluate the period map at each ``(y0, ν_x, E_ex)`` of ``points`` with central differences.
@@ -353,6 +372,11 @@ class PeriodMap:
         y = np.concatenate([Z.real, (1j * Z).real])  # P(0) = Re Z, P'(0) = Re(i Z) (scaled velocity)
         y[self.nonplanar] = 0.0
         return y
+
+
+def _check_shape(name: str, a: np.ndarray, shape: tuple) -> None:
+    if np.shape(a) != shape:
+        raise ValueError(f"{name} has shape {np.shape(a)}; expected {shape}")
 
 
 def sort_multipliers(mu: np.ndarray) -> np.ndarray:

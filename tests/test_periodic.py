@@ -159,3 +159,24 @@ def test_critical_multipliers_of_rows_match_the_sorted_first():
     assert np.array_equal(got, want)
     assert got[0] == 0.5 - 0.5j
     assert critical_multipliers(np.zeros((3, 0))).shape == (3,)
+
+
+def test_compiled_solvers_refuse_arrays_they_would_read_out_of_bounds():
+    pm = PeriodMap(preset("A"))
+    f = pm.planar
+    y = pm.linear_guess(0.9, 0.005)[None]
+    rows = pm.rows([0.9], 0.005)
+    A = -np.eye(f.size)[None]
+    with pytest.raises(ValueError, match="jac has shape"):
+        pm.broyden(y, rows, A[:, :-1], f, 1e-9, 3)
+    with pytest.raises(ValueError, match="rows has shape"):
+        pm.broyden(y, rows[:, :-1], A, f, 1e-9, 3)
+    with pytest.raises(ValueError, match="distinct state indices"):
+        pm.broyden(y, rows, A, np.append(f[:-1], 99), 1e-9, 3)
+    m = f.size
+    u, J, c, memory = np.append(y[0, f], 0.9), -np.eye(m + 1), np.eye(m + 1)[-1], np.zeros(2 * m + 4)
+    with pytest.raises(ValueError, match="memory has shape"):
+        pm.corrector(u, f, True, 0.005, J, c, 0.9, 1e-9, 3, memory[:-1])
+    with pytest.raises(ValueError, match="u must be a writeable"):
+        pm.corrector(u[::-1], f, True, 0.005, J, c, 0.9, 1e-9, 3, memory)
+    assert pm.corrector(u, f, True, 0.005, J, c, 0.9, 1e-9, 3, memory)[1] >= 1  # the right shapes run
