@@ -1,5 +1,6 @@
 """Pieces the Response and Bifurcation tabs share: settings inputs, job progress, messages, figures over a
-frequency axis with the current ``ν_x`` marked, and clicks that set ``ν_x`` (and ``E_ex``)."""
+frequency axis with the current ``ν_x`` marked (one :class:`~.plotting.AxisStyle` per view), their legends and
+special points, and clicks that set ``ν_x`` (and ``E_ex``)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from collections.abc import Callable
 
 import panel as pn
 from bokeh.events import Tap
-from bokeh.models import BasicTickFormatter, Range1d, Span
+from bokeh.models import BasicTicker, GlyphRenderer, HoverTool, Legend, LegendItem, Range1d, Scatter, Span
 from bokeh.plotting import figure
 
 from ..analyses import AnalysisSettings
@@ -15,8 +16,8 @@ from ..jobs import BackgroundJob
 from ..state import AppState
 from ..studies import snap
 from .controls import SLIDER_STEPS
+from .plotting import AxisStyle, bare_figure
 
-TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
 NU_COLOR = "#d62728"
 """Colour of the current-ν_x line (and of the current point in the (ν_x, E_ex) plane)."""
 
@@ -45,14 +46,35 @@ def frequency_range(settings: AnalysisSettings) -> Range1d:
     return rng
 
 
-def frequency_figure(x_range: Range1d, y_label: str, height: int = 230, **options) -> figure:
-    """Return an empty figure over ``ν_x`` with the dashboard's tools and axis formats."""
-    fig = figure(x_range=x_range, tools=TOOLS, toolbar_location="above", height=height, sizing_mode="stretch_width",
-                 min_border_left=70, x_axis_label="ν_x", y_axis_label=y_label, **options)
-    fig.toolbar.logo = None
-    for axis in (*fig.xaxis, *fig.yaxis):
-        axis.formatter = BasicTickFormatter(power_limit_low=-4)
-    return fig
+def frequency_style() -> AxisStyle:
+    """Return the axis models that one page's frequency figures share: Bokeh's default ticker (about six ticks,
+    as these plots have always had) and the dashboard's tick format. One per view: a view is one page's."""
+    return AxisStyle(ticker=BasicTicker())
+
+
+def frequency_figure(x_range: Range1d, y_label: str, style: AxisStyle, height: int = 230, **options) -> figure:
+    """Return an empty :func:`~.plotting.bare_figure` over ``ν_x``, its axes drawn in ``style``."""
+    return bare_figure(style, "ν_x", y_label, x_range=x_range, height=height, sizing_mode="stretch_width", **options)
+
+
+def special_points(y: str) -> Scatter:
+    """Return the glyph of the stability study's special points at height column ``y`` of its points source:
+    the marker and colour of each point's kind."""
+    return Scatter(x="nu", y=y, marker="marker", size=10, fill_color="color", line_color="black")
+
+
+def points_hover(renderer: GlyphRenderer) -> HoverTool:
+    """Return the hover readout of the special points drawn by ``renderer``: what, where, which branch, |μ|."""
+    return HoverTool(renderers=[renderer], tooltips=[("", "@name"), ("ν_x", "@nu{0.00000}"),
+                                                      ("", "@criticality @branch branch"), ("|μ|", "@mu{0.0000}")])
+
+
+def add_legend(fig: figure, items: list[tuple], location: str = "top_right", **options) -> None:
+    """Add a small legend of ``(label, renderers)`` entries to ``fig`` (a ``field`` label: one entry per value of
+    that column), with Bokeh's ``Legend`` ``options`` such as its ``click_policy``."""
+    fig.add_layout(Legend(items=[LegendItem(label=label, renderers=r) for label, r in items], location=location,
+                          label_text_font_size="8pt", background_fill_alpha=0.7, spacing=0, padding=4, margin=4,
+                          **options))
 
 
 def mark_frequency(state: AppState, figures) -> list[Span]:
@@ -100,13 +122,15 @@ def job_progress(job: BackgroundJob, width: int = 220) -> pn.indicators.Progress
                                   width=width, height=16, bar_color="primary", margin=(12, 10, 0, 10))
 
 
-def messages(study) -> pn.Column:
-    """Return the study's error (red) and stale-result (yellow) alerts, each shown only when it has text."""
+def messages(study) -> tuple[pn.pane.Alert, pn.pane.Alert]:
+    """Return the study's error (red) and stale-result (yellow) alerts, each shown only when it has text.
+
+    Two panes for the view's own column: a column of their own would draw the same, with one model more."""
     error = pn.pane.Alert(study.param.message, alert_type="danger", sizing_mode="stretch_width",
                           visible=study.param.message.rx.bool())
     stale = pn.pane.Alert(study.param.stale, alert_type="warning", sizing_mode="stretch_width",
                           visible=study.param.stale.rx.bool())
-    return pn.Column(error, stale, sizing_mode="stretch_width", margin=0)
+    return error, stale
 
 
 def run_buttons(compute: Callable[[], object], cancel: Callable[[], object], busy) -> tuple[pn.widgets.Button, ...]:

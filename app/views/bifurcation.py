@@ -8,85 +8,78 @@ The three plots share the ν_x axis. Clicking the multiplier or track plot sets 
 from __future__ import annotations
 
 import panel as pn
-from bokeh.models import HoverTool, Legend, LegendItem, Range1d, Span
+from bokeh.models import HoverTool, Line, Quad, Range1d, Scatter, Segment, Span, Text
 from bokeh.plotting import figure
 
 from ..analyses import SET_FIELDS, SWEEP_FIELDS
 from ..session import AppSession
-from ..views.plotting import COLORS
 from .analysis import (
     NU_COLOR,
+    add_legend,
     frequency_figure,
     frequency_range,
+    frequency_style,
     job_progress,
     mark_frequency,
     messages,
     pick_on_tap,
+    points_hover,
     run_buttons,
     setting_input,
+    special_points,
 )
+from .plotting import COLORS, AxisStyle, add_glyph
 
 PLANAR_COLOR, NONPLANAR_COLOR, SWIRL_COLOR = "#1f4e79", "#d95f0e", "#7b3294"
-REGION_COLOR = "#fdb863"
+REGION_COLOR, BOUNDARY_COLOR = "#fdb863", "#b35806"
 
 
-def _legend(fig: figure, items: list[tuple[str, list]], location: str = "top_right") -> None:
-    fig.add_layout(Legend(items=[LegendItem(label=label, renderers=r) for label, r in items], location=location,
-                          label_text_font_size="8pt", background_fill_alpha=0.7, click_policy="hide", spacing=0,
-                          padding=4, margin=4))
-
-
-def _points_hover(renderer) -> HoverTool:
-    return HoverTool(renderers=[renderer], tooltips=[("", "@name"), ("ν_x", "@nu{0.00000}"),
-                                                      ("", "@criticality @branch branch"), ("|μ|", "@mu{0.0000}")])
-
-
-def multiplier_figure(session: AppSession, x_range) -> figure:
+def multiplier_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
     """Return max |μ| of the planar and nonplanar blocks along the planar branch (and of the swirl branches)."""
     s = session.stability
-    fig = frequency_figure(x_range, "max |μ| (Floquet)", height=250)
+    fig = frequency_figure(x_range, "max |μ| (Floquet)", style, height=250)
     fig.add_layout(Span(location=1.0, dimension="width", line_color="#888888", line_width=1))
-    planar = fig.line("nu", "mu_planar", source=s.branch_source, color=PLANAR_COLOR, line_width=2)
-    nonplanar = fig.line("nu", "mu_nonplanar", source=s.branch_source, color=NONPLANAR_COLOR, line_width=2)
-    swirl = fig.line("nu", "mu", source=s.swirl_source, color=SWIRL_COLOR, line_width=1.5, line_dash="dashed")
-    points = fig.scatter("nu", "mu", source=s.points_source, marker="marker", size=10, fill_color="color",
-                         line_color="black")
+    planar = add_glyph(fig, s.branch_source, Line(x="nu", y="mu_planar", line_color=PLANAR_COLOR, line_width=2))
+    nonplanar = add_glyph(fig, s.branch_source, Line(x="nu", y="mu_nonplanar", line_color=NONPLANAR_COLOR,
+                                                     line_width=2))
+    swirl = add_glyph(fig, s.swirl_source, Line(x="nu", y="mu", line_color=SWIRL_COLOR, line_width=1.5,
+                                                line_dash="dashed"))
+    points = add_glyph(fig, s.points_source, special_points("mu"))
     fig.add_tools(HoverTool(renderers=[planar, nonplanar], tooltips=[
         ("ν_x", "@nu{0.0000}"), ("planar block", "@mu_planar{0.0000}"), ("nonplanar block", "@mu_nonplanar{0.0000}")]))
-    fig.add_tools(_points_hover(points))
-    _legend(fig, [("planar orbit: in-plane block (X, q1, q3, q4)", [planar]),
+    fig.add_tools(points_hover(points))
+    add_legend(fig, [("planar orbit: in-plane block (X, q1, q3, q4)", [planar]),
                   ("planar orbit: nonplanar block (q2, q5)", [nonplanar]), ("swirl orbit", [swirl]),
-                  ("special points", [points])])
+                  ("special points", [points])], click_policy="hide")
     return fig
 
 
-def track_figure(session: AppSession, x_range) -> figure:
+def track_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
     """Return the bifurcation track: r2 and r5 of the swirl branches (lines) and of the sweep (markers)."""
     s = session.stability
-    fig = frequency_figure(x_range, "mean polar radius (d)", height=250)
+    fig = frequency_figure(x_range, "mean polar radius (d)", style, height=250)
     items = []
     for name in ("r2", "r5"):
         color = COLORS["q2" if name == "r2" else "q5"]
-        stable = fig.line("nu", f"{name}_stable", source=s.swirl_source, color=color, line_width=2)
-        unstable = fig.line("nu", f"{name}_unstable", source=s.swirl_source, color=color, line_width=1.5,
-                            line_dash="dotted")
-        up = fig.scatter("nu", f"{name}_up", source=s.track_source, marker="circle", size=5, line_color=color,
-                         fill_color=None)
-        down = fig.scatter("nu", f"{name}_down", source=s.track_source, marker="inverted_triangle", size=6,
-                           line_color=color, fill_color=None)
+        stable = add_glyph(fig, s.swirl_source, Line(x="nu", y=f"{name}_stable", line_color=color, line_width=2))
+        unstable = add_glyph(fig, s.swirl_source, Line(x="nu", y=f"{name}_unstable", line_color=color,
+                                                       line_width=1.5, line_dash="dotted"))
+        up = add_glyph(fig, s.track_source, Scatter(x="nu", y=f"{name}_up", marker="circle", size=5,
+                                                    line_color=color, fill_color=None))
+        down = add_glyph(fig, s.track_source, Scatter(x="nu", y=f"{name}_down", marker="inverted_triangle", size=6,
+                                                      line_color=color, fill_color=None))
         items += [(f"{name}: periodic swirl (dotted: unstable)", [stable, unstable]),
                   (f"{name}: sweep up ○ / down ▽", [up, down])]
         fig.add_tools(HoverTool(renderers=[up, down], tooltips=[
             ("ν_x", "@nu{0.0000}"), (f"{name} up", f"@{name}_up{{0.00000}} (@motion_up)"),
             (f"{name} down", f"@{name}_down{{0.00000}} (@motion_down)")]))
-    points = fig.scatter("nu", "r2", source=s.points_source, marker="marker", size=10, fill_color="color",
-                         line_color="black")
-    fig.add_tools(_points_hover(points))
-    _legend(fig, [*items, ("special points", [points])], location="top_left")
+    points = add_glyph(fig, s.points_source, special_points("r2"))
+    fig.add_tools(points_hover(points))
+    add_legend(fig, [*items, ("special points", [points])], location="top_left", click_policy="hide")
     return fig
 
 
-def set_figure(session: AppSession, x_range) -> figure:
+def set_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
     """Return the (ν_x, E_ex) plane: the region of unstable planar response, its boundary, E_min, the linear
     frequencies and the current point; a click sets ν_x and E_ex."""
     s, settings = session.stability, session.analysis
@@ -98,40 +91,41 @@ def set_figure(session: AppSession, x_range) -> figure:
 
     follow()
     settings.param.watch(follow, ["E_from", "E_to"])
-    fig = frequency_figure(x_range, "E_ex", height=300, y_range=E_range)
-    region = fig.quad(left="left", right="right", bottom="bottom", top="top", source=s.region_source,
-                      fill_color=REGION_COLOR, fill_alpha=0.6, line_color=None)
-    ends = fig.scatter("nu", "E", source=s.boundary_source, marker="circle", size=4, color="#b35806")
-    minimum = fig.scatter("nu", "E", source=s.minimum_source, marker="diamond", size=12, fill_color="#b35806",
-                          line_color="black")
-    linear = fig.segment(x0="x", x1="x", y0=0.0, y1=1.0, source=s.linear_source, line_color="#888888",
-                         line_dash="dotted", line_width=1.2)
-    fig.text("x", 0.0, text="name", source=s.linear_source, text_font_size="9pt", text_color="#555555",
-             x_offset=3, y_offset=-3, text_baseline="bottom")
-    current = fig.scatter("nu", "E", source=s.current_source, marker="star", size=16, fill_color=NU_COLOR,
-                          line_color="black")
+    fig = frequency_figure(x_range, "E_ex", style, height=300, y_range=E_range)
+    region = add_glyph(fig, s.region_source, Quad(left="left", right="right", bottom="bottom", top="top",
+                                                  fill_color=REGION_COLOR, fill_alpha=0.6, line_color=None))
+    ends = add_glyph(fig, s.boundary_source, Scatter(x="nu", y="E", marker="circle", size=4, line_color=BOUNDARY_COLOR,
+                                                     fill_color=BOUNDARY_COLOR, hatch_color=BOUNDARY_COLOR))
+    minimum = add_glyph(fig, s.minimum_source, Scatter(x="nu", y="E", marker="diamond", size=12,
+                                                       fill_color=BOUNDARY_COLOR, line_color="black"))
+    linear = add_glyph(fig, s.linear_source, Segment(x0="x", x1="x", y0=0.0, y1=1.0, line_color="#888888",
+                                                     line_dash="dotted", line_width=1.2))
+    add_glyph(fig, s.linear_source, Text(x="x", y=0.0, text="name", text_font_size="9pt", text_color="#555555",
+                                         x_offset=3, y_offset=-3, text_baseline="bottom"))
+    current = add_glyph(fig, s.current_source, Scatter(x="nu", y="E", marker="star", size=16, fill_color=NU_COLOR,
+                                                       line_color="black"))
     fig.add_tools(HoverTool(renderers=[ends], tooltips=[("boundary ν_x", "@nu{0.00000}"), ("E_ex", "@E{0.00000}")]))
     fig.add_tools(HoverTool(renderers=[current], tooltips=[("current ν_x", "@nu{0.0000}"), ("E_ex", "@E{0.00000}")]))
     fig.add_tools(HoverTool(renderers=[minimum], tooltips=[("E_min", "@E{0.00000}"), ("at ν_x", "@nu{0.00000}")]))
-    _legend(fig, [("planar response unstable: swirling", [region]), ("boundary (interval ends)", [ends]),
+    add_legend(fig, [("planar response unstable: swirling", [region]), ("boundary (interval ends)", [ends]),
                   ("E_min", [minimum]), ("linear frequencies ν1, ν_a, ν_b", [linear]),
-                  ("current point (click to move)", [current])], location="top_left")
+                  ("current point (click to move)", [current])], location="top_left", click_policy="hide")
     return fig
 
 
 def bifurcation_view(session: AppSession) -> pn.Column:
     """Return the Bifurcation tab (see the module docstring)."""
     state, s, settings = session.state, session.stability, session.analysis
-    x_range = frequency_range(settings)
-    multipliers, track, plane = multiplier_figure(session, x_range), track_figure(session, x_range), \
-        set_figure(session, x_range)
+    x_range, style = frequency_range(settings), frequency_style()
+    multipliers, track, plane = (make(session, x_range, style) for make in (multiplier_figure, track_figure, set_figure))
     mark_frequency(state, [multipliers, track])
     pick_on_tap(state, multipliers)
     pick_on_tap(state, track)
     pick_on_tap(state, plane, with_amplitude=True)
     run, stop = run_buttons(s.compute, s.cancel, s.param.busy)
     inputs = pn.Row(*(setting_input(settings, n) for n in (*SWEEP_FIELDS[:2], *SET_FIELDS)),
-                    pn.widgets.Checkbox.from_param(settings.param.auto, margin=(30, 10, 0, 10)))
+                    pn.widgets.Checkbox.from_param(settings.param.auto, margin=(30, 10, 0, 10)),
+                    sizing_mode="stretch_width")
     progress = pn.Column(*(pn.Row(pn.pane.Markdown(label, width=150, margin=(8, 10, 0, 10),
                                                    styles={"font-size": "0.85em"}), job_progress(job, width=160))
                            for label, job in (("Multipliers, points", s.diagram), ("Bifurcation set", s.set),
@@ -148,9 +142,9 @@ def bifurcation_view(session: AppSession) -> pn.Column:
         return pn.pane.Markdown(text, margin=(5, 10, 0, 10), styles={"font-size": "0.9em"})
 
     return pn.Column(
-        pn.Row(inputs, sizing_mode="stretch_width"),
+        inputs,
         pn.Row(run, stop, progress, status, sizing_mode="stretch_width"),
-        messages(s),
+        *messages(s),
         summary,
         notes,
         caption("**Floquet multipliers** of the planar periodic response: it is stable while both blocks stay "

@@ -57,8 +57,9 @@ def example_card(session: AppSession, example: GuidedExample) -> pn.Row:
                   sizing_mode="stretch_width")
 
 
-def summary_tables(session: AppSession) -> pn.Column:
-    """Return the parameter, frequency and coefficient tables of the current system (or why there are none).
+def summary_tables(session: AppSession) -> tuple[pn.pane.Alert, pn.Row]:
+    """Return the parameter, frequency and coefficient tables of the current system, and the alert that says
+    why there are none, for the view's own column.
 
     The panes stay; only their tables change, so a new ν_x does not rebuild the view in the browser.
     """
@@ -77,24 +78,28 @@ def summary_tables(session: AppSession) -> pn.Column:
         sizing_mode="stretch_width", visible=task.param.error.rx.not_(),
     )
     alert = pn.pane.Alert(task.param.error, alert_type="danger", visible=task.param.error.rx.bool())
-    return pn.Column(alert, tables, sizing_mode="stretch_width")
+    return alert, tables
+
+
+def equation_panes() -> list[pn.viewable.Viewable]:
+    """Return each equation under its title, as panes of the view's own column: a column of its own per
+    equation would draw the same and cost a model more per page."""
+    return [pane for title, latex in EQUATIONS
+            for pane in (pn.pane.Markdown(f"*{title}*", margin=(0, 10)),
+                         pn.pane.LaTeX(latex, renderer="mathjax", styles={"font-size": "1.05em"}))]
 
 
 def model_view(session: AppSession) -> pn.Column:
-    """Return the model and teaching view."""
-    equations = pn.Column(*(pn.Column(pn.pane.Markdown(f"*{title}*", margin=(0, 10)),
-                                      pn.pane.LaTeX(latex, renderer="mathjax", styles={"font-size": "1.05em"}))
-                            for title, latex in EQUATIONS))
-    examples = pn.Column("### Guided examples",
-                         "One click sets the paper's case and recomputes; the summary line above the plots "
-                         "(Simulation tab) lists the tail amplitudes to compare.",
-                         *(example_card(session, e) for e in EXAMPLES), sizing_mode="stretch_width")
+    """Return the model and teaching view (one column: nested ones would draw the same, with more models)."""
     return pn.Column(
         "## The model",
-        equations,
+        *equation_panes(),
         pn.pane.Markdown(PHYSICS, sizing_mode="stretch_width"),
-        examples,
+        "### Guided examples",
+        "One click sets the paper's case and recomputes; the summary line above the plots "
+        "(Simulation tab) lists the tail amplitudes to compare.",
+        *(example_card(session, e) for e in EXAMPLES),
         "## The current system",
-        summary_tables(session),
+        *summary_tables(session),
         sizing_mode="stretch_width",
     )

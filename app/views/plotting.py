@@ -1,11 +1,12 @@
-"""Bokeh line figures over the session's one history ``ColumnDataSource``.
+"""The dashboard's Bokeh figures, and the live view's line figures over the session's one history source.
 
 All plots of the live view draw columns of the same source, so a finished run is one data update and a
 live piece is one ``stream`` for all nine of them.
 
-Every page load builds these figures anew (Bokeh models cannot be shared between documents), and each
+Every page load builds its figures anew (Bokeh models cannot be shared between documents), and each
 Bokeh model costs server time twice, to build and to serialize, so a figure is assembled from as few
-models as draws the same: see :class:`AxisStyle` and :func:`line_figure`.
+models as draws the same: see :class:`AxisStyle`, :func:`bare_figure` and :func:`add_glyph`, which the
+Response and Bifurcation tabs' figures are built with too.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from bokeh.models import (
     BasicTickFormatter,
     ColumnDataSource,
     DataRange1d,
+    Glyph,
     GlyphRenderer,
     Grid,
     HoverTool,
@@ -76,23 +78,39 @@ def add_axis(fig: figure, style: AxisStyle, dimension: int, label: str | None, s
     return axis
 
 
+def bare_figure(style: AxisStyle, x_label: str | None, y_label: str | None, x_axis: bool = True,
+                **figure_options) -> figure:
+    """Return a figure with the dashboard's tools and ``style``'s axes (the x axis only if ``x_axis``; its grid
+    lines in any case), and none of the models ``figure`` would add that the page never shows: no title (an
+    empty one takes no space) and no per-axis tickers, formatters and scales (``style``'s are shared)."""
+    fig = figure(tools=TOOLS, toolbar_location="above", title=None, x_axis_type=None, y_axis_type=None,
+                 min_border_left=70, **figure_options)
+    fig.x_scale = fig.y_scale = style.scale
+    add_axis(fig, style, 0, x_label, shown=x_axis)
+    add_axis(fig, style, 1, y_label)
+    fig.toolbar.logo = None
+    return fig
+
+
+def add_glyph(fig: figure, source: ColumnDataSource, glyph: Glyph) -> GlyphRenderer:
+    """Draw ``glyph`` from ``source`` on ``fig``; return its renderer.
+
+    Unlike ``figure``'s glyph methods, without nonselection and muted copies of the glyph: nothing on the
+    dashboard's plots selects or mutes (a legend click hides), and BokehJS derives them itself if it ever needs
+    them, so they would only be built and sent for nothing.
+    """
+    renderer = GlyphRenderer(data_source=source, glyph=glyph)
+    fig.renderers.append(renderer)
+    return renderer
+
+
 def line_figure(source: ColumnDataSource, x: str, y: str, color: str, x_range: Range | None = None,
                 x_label: str | None = None, x_axis: bool = True, style: AxisStyle | None = None,
                 **figure_options) -> figure:
-    """Return a figure drawing column ``y`` against column ``x`` of ``source``, with a hover readout (and an x
-    axis labelled ``x_label`` if ``x_axis``; its grid lines in any case).
-
-    Built without the models ``figure`` would add and the page never shows: no title (an empty one takes no
-    space), no per-axis tickers and formatters (``style``'s are shared), and no nonselection or muted copies
-    of the line (nothing on these plots selects or mutes; BokehJS derives them if it ever needs them).
-    """
-    style = style or AxisStyle()
-    fig = figure(x_range=x_range or DataRange1d(), tools=TOOLS, toolbar_location="above", title=None,
-                 x_axis_type=None, y_axis_type=None, min_border_left=70, **figure_options)
-    fig.x_scale = fig.y_scale = style.scale
-    add_axis(fig, style, 0, x_label, shown=x_axis)
-    add_axis(fig, style, 1, LABELS[y])
-    fig.renderers.append(GlyphRenderer(data_source=source, glyph=Line(x=x, y=y, line_color=color, line_width=1.3)))
+    """Return a :func:`bare_figure` drawing column ``y`` against column ``x`` of ``source``, with a hover readout
+    (and an x axis labelled ``x_label`` if ``x_axis``; its grid lines in any case)."""
+    fig = bare_figure(style or AxisStyle(), x_label, LABELS[y], x_axis=x_axis, x_range=x_range or DataRange1d(),
+                      **figure_options)
+    add_glyph(fig, source, Line(x=x, y=y, line_color=color, line_width=1.3))
     fig.add_tools(HoverTool(tooltips=[(LABELS[x], f"@{{{x}}}{{0.000}}"), (LABELS[y], f"@{{{y}}}{{0.0000}}")]))
-    fig.toolbar.logo = None
     return fig

@@ -9,7 +9,8 @@ The red line is the current ``ν_x``; clicking a plot moves it there.
 from __future__ import annotations
 
 import panel as pn
-from bokeh.models import HoverTool
+from bokeh.core.properties import field
+from bokeh.models import HoverTool, Line, MultiLine, Scatter
 from bokeh.plotting import figure
 
 from ..analyses import COMPARISONS, SWEEP_FIELDS
@@ -17,15 +18,20 @@ from ..curves import COORDINATES
 from ..session import AppSession
 from ..studies import LABELS
 from .analysis import (
+    add_legend,
     frequency_figure,
     frequency_range,
+    frequency_style,
     job_progress,
     mark_frequency,
     messages,
     pick_on_tap,
+    points_hover,
     run_buttons,
     setting_input,
+    special_points,
 )
+from .plotting import AxisStyle, add_glyph
 
 STABLE_COLOR, SWIRL_COLOR = "#000000", "#7b3294"
 
@@ -36,27 +42,23 @@ KEY = ("Solid line, circles: up sweep; dashed, triangles: down sweep; filled mar
        "to move it.")
 
 
-def amplitude_figure(session: AppSession, name: str, x_range) -> figure:
+def amplitude_figure(session: AppSession, name: str, x_range, style: AxisStyle) -> figure:
     """Return the figure of amplitude ``name`` against ν_x: every case's up and down sweep, the overlay."""
     study, stability = session.response, session.stability
-    fig = frequency_figure(x_range, f"max |{LABELS[name]}| (d)", height=220)
-    overlay = [
-        fig.line("nu", f"{name}_stable", source=stability.branch_source, color=STABLE_COLOR, line_width=3, alpha=0.35),
-        fig.line("nu", f"{name}_unstable", source=stability.branch_source, color=STABLE_COLOR, line_width=1.5,
-                 line_dash="dotted"),
-        fig.line("nu", f"{name}_stable", source=stability.swirl_source, color=SWIRL_COLOR, line_width=3, alpha=0.35),
-        fig.line("nu", f"{name}_unstable", source=stability.swirl_source, color=SWIRL_COLOR, line_width=1.5,
-                 line_dash="dotted"),
-    ]
-    fig.multi_line("nu", f"{name}_up", source=study.lines_source, color="color", line_width=2, legend_field="case")
-    fig.multi_line("nu", f"{name}_down", source=study.lines_source, color="color", line_width=1.5,
-                   line_dash="dashed")
-    up = fig.scatter("nu", f"{name}_up", source=study.points_source, marker="circle", size=5, line_color="color",
-                     fill_color="fill_up")
-    down = fig.scatter("nu", f"{name}_down", source=study.points_source, marker="inverted_triangle", size=6,
-                       line_color="color", fill_color="fill_down")
-    points = fig.scatter("nu", name, source=stability.points_source, marker="marker", size=10, fill_color="color",
-                         line_color="black")
+    fig = frequency_figure(x_range, f"max |{LABELS[name]}| (d)", style, height=220)
+    overlay = [add_glyph(fig, source, glyph)
+               for source, color in ((stability.branch_source, STABLE_COLOR), (stability.swirl_source, SWIRL_COLOR))
+               for glyph in overlay_lines(name, color)]
+    up_lines = add_glyph(fig, study.lines_source, MultiLine(xs="nu", ys=f"{name}_up", line_color="color",
+                                                            line_width=2))
+    add_legend(fig, [(field("case"), [up_lines])])  # one entry per compared case
+    add_glyph(fig, study.lines_source, MultiLine(xs="nu", ys=f"{name}_down", line_color="color", line_width=1.5,
+                                                 line_dash="dashed"))
+    up = add_glyph(fig, study.points_source, Scatter(x="nu", y=f"{name}_up", marker="circle", size=5,
+                                                     line_color="color", fill_color="fill_up"))
+    down = add_glyph(fig, study.points_source, Scatter(x="nu", y=f"{name}_down", marker="inverted_triangle", size=6,
+                                                       line_color="color", fill_color="fill_down"))
+    points = add_glyph(fig, stability.points_source, special_points(name))
     overlay.append(points)
     for renderer in overlay:
         renderer.visible = study.overlay
@@ -64,12 +66,16 @@ def amplitude_figure(session: AppSession, name: str, x_range) -> figure:
     fig.add_tools(HoverTool(renderers=[up, down], tooltips=[
         ("case", "@case"), ("ν_x", "@nu{0.0000}"),
         ("up", f"@{{{name}_up}}{{0.00000}} (@motion_up)"), ("down", f"@{{{name}_down}}{{0.00000}} (@motion_down)")]))
-    fig.add_tools(HoverTool(renderers=[points], tooltips=[
-        ("", "@name"), ("ν_x", "@nu{0.00000}"), ("", "@criticality @branch branch"), ("|μ|", "@mu{0.0000}")]))
-    fig.legend.update(location="top_right", label_text_font_size="8pt", background_fill_alpha=0.7, spacing=0,
-                      padding=4, margin=4)
+    fig.add_tools(points_hover(points))
     pick_on_tap(session.state, fig)
     return fig
+
+
+def overlay_lines(name: str, color: str) -> tuple[Line, Line]:
+    """Return the stability overlay's lines of amplitude ``name`` on one branch: wide and faint where stable,
+    dotted where unstable."""
+    return (Line(x="nu", y=f"{name}_stable", line_color=color, line_width=3, line_alpha=0.35),
+            Line(x="nu", y=f"{name}_unstable", line_color=color, line_width=1.5, line_dash="dotted"))
 
 
 def settings_row(session: AppSession) -> pn.Row:
@@ -92,23 +98,20 @@ def choices_row(session: AppSession) -> pn.Row:
                   pn.pane.Markdown("**Plot**", margin=(12, 0, 0, 20)), shown, sizing_mode="stretch_width")
 
 
+def amplitude_plot(session: AppSession, name: str, x_range, style: AxisStyle) -> pn.Column:
+    """Return the plot of amplitude ``name`` (see :func:`amplitude_figure`), its red line following ν_x. Hidden,
+    not removed, once unticked, so that ticking it again costs the browser no rebuild."""
+    fig = amplitude_figure(session, name, x_range, style)
+    mark_frequency(session.state, [fig])
+    return pn.Column(pn.pane.Bokeh(fig, sizing_mode="stretch_width"), sizing_mode="stretch_width", margin=(0, 5))
+
+
 def response_view(session: AppSession) -> pn.Column:
-    """Return the Response tab (see the module docstring). A plot is built when its amplitude is first shown."""
-    study, state = session.response, session.state
-    x_range = frequency_range(session.analysis)
-    figures: dict[str, figure] = {}
-    holders = {name: pn.Column(sizing_mode="stretch_width", margin=(0, 5)) for name in COORDINATES}
-
-    def show_amplitudes(*_events):
-        for name, holder in holders.items():
-            if name in study.shown and name not in figures:
-                figures[name] = amplitude_figure(session, name, x_range)
-                mark_frequency(state, [figures[name]])
-                holder.objects = [pn.pane.Bokeh(figures[name], sizing_mode="stretch_width")]
-            holder.visible = name in study.shown
-
-    show_amplitudes()
-    study.param.watch(show_amplitudes, "shown")
+    """Return the Response tab (see the module docstring). A plot is built, and put in the view at its
+    amplitude's place, when its amplitude is first shown: every page would build and send a place holder
+    for the amplitudes most never look at."""
+    study = session.response
+    x_range, style = frequency_range(session.analysis), frequency_style()
     run, stop = run_buttons(study.compute, study.cancel, study.param.busy)
     status = pn.pane.Markdown(study.param.status, sizing_mode="stretch_width", margin=(8, 10, 0, 10),
                               styles={"font-size": "0.9em"})
@@ -116,13 +119,19 @@ def response_view(session: AppSession) -> pn.Column:
                                styles={"font-size": "0.9em"})
     key = pn.pane.Markdown(KEY, sizing_mode="stretch_width", margin=(0, 10), styles={"font-size": "0.8em",
                                                                                      "color": "#555"})
-    return pn.Column(
-        settings_row(session),
-        choices_row(session),
-        pn.Row(run, stop, job_progress(study.job), status, sizing_mode="stretch_width"),
-        messages(study),
-        readout,
-        *holders.values(),
-        key,
-        sizing_mode="stretch_width",
-    )
+    above = [settings_row(session), choices_row(session),
+             pn.Row(run, stop, job_progress(study.job), status, sizing_mode="stretch_width"), *messages(study), readout]
+    view = pn.Column(*above, key, sizing_mode="stretch_width")
+    plots: dict[str, pn.Column] = {}
+
+    def show_amplitudes(*_events):
+        new = [name for name in study.shown if name not in plots]
+        plots.update((name, amplitude_plot(session, name, x_range, style)) for name in new)
+        for name, plot in plots.items():
+            plot.visible = name in study.shown
+        if new:
+            view.objects = [*above, *(plots[name] for name in COORDINATES if name in plots), key]
+
+    show_amplitudes()
+    study.param.watch(show_amplitudes, "shown")
+    return view
