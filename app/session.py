@@ -29,7 +29,7 @@ from .jobs import analysis_executor
 from .live import Clock, LiveChunk, LiveRunner
 from .model_tables import model_summary
 from .runner import Dispatch, LatestTask, loop_dispatcher, shared_executor
-from .state import DOF_NAMES, INPUT_FIELDS, SYSTEM_FIELDS, AppState
+from .state import CUSTOM, DOF_NAMES, INPUT_FIELDS, PRESET_NAMES, SYSTEM_FIELDS, AppState
 from .studies import ResponseStudy, StabilityStudy
 
 log = logging.getLogger(__name__)
@@ -111,6 +111,7 @@ class AppSession(param.Parameterized):
         defaults to the page's), so that a link reproduces the page; clean up on close."""
         location = location if location is not None else pn.state.location
         if location is not None:
+            self._apply_linked_preset(location.query_params.get("preset"))
             # the state first: its preset sets the analysis settings, which the link's own then override
             location.sync(self.state, URL_PARAMETERS, on_error=self._url_rejected)
             location.sync(self.analysis, ANALYSIS_URL_PARAMETERS, on_error=self._url_rejected)
@@ -215,6 +216,18 @@ class AppSession(param.Parameterized):
         if self.state.mode == "run live":
             doing = "Running live" if self.live.playing else "Live run paused"
             self.summary = f"{doing}: t = {self.live.t:.1f}; the plots keep the last {LIVE_WINDOW:g} time units."
+
+    def _apply_linked_preset(self, name) -> None:
+        """Apply a hand-written link's ``preset=B`` before its other values (which then override the preset's).
+
+        A copied link carries every field, the preset following from them; ``preset`` is only read, so a
+        link written by hand (``?preset=B&nu_x=0.8``) gives System B at 0.8."""
+        if name is None:
+            return
+        if name in PRESET_NAMES and name != CUSTOM:
+            self.state.preset = name
+        else:
+            self._url_rejected({"preset": name})
 
     def _url_rejected(self, values: dict) -> None:
         self._link_problem = f"The link's parameters {values} could not be applied: some are outside the allowed ranges."

@@ -342,6 +342,13 @@ def test_url_restores_the_state_and_follows_changes(clock):
     assert location.query_params["d"] == 29.2 and location.query_params["nu_x"] == 0.85
 
 
+def test_a_hand_written_preset_applies_and_the_links_own_values_override_it(clock):
+    s = AppSession(executor=ImmediateExecutor(), dispatch=run_inline, clock=clock)
+    s.connect(location=Location(search="?preset=B&nu_x=0.8&d=30"))
+    assert (s.state.nu_x, s.state.d, s.state.h) == (0.8, 30, 18.05)  # B's h, the link's d
+    assert s.state.preset == "custom"  # d = 30 is no longer System B
+
+
 def test_a_link_out_of_range_says_so(clock):
     s = AppSession(executor=ImmediateExecutor(), dispatch=run_inline, clock=clock)
     s.connect(location=Location(search="?nu_x=7.5"))

@@ -365,6 +365,7 @@ def test_a_link_restores_the_analysis_settings_and_the_open_tab():
     a = s.analysis
     got = (a.nu_from, a.nu_to, a.nu_step, a.dt, a.t_per, a.E_count, s.response.compare, s.response.overlay)
     assert got == (0.6, 0.8, 0.01, 0.05, 500.0, 12, "baffle", False)
+    assert s.state.preset == "B" and s.state.d == 29.2  # a hand-written preset, then the link's own settings
     assert s.state.dt != 0.05  # the sweeps' step is not the run's
     tabs = next(iter(page.main[0].select(pn.Tabs)))
     assert tabs.active == 1 and tabs.objects[1].objects and s.response.active
@@ -380,11 +381,11 @@ def test_a_link_restores_the_analysis_settings_and_the_open_tab():
 
 def test_a_hand_edited_link_with_bad_analysis_values_says_so_and_keeps_the_defaults():
     s = AppSession(executor=ManualExecutor(), dispatch=run_inline, clock=ManualClock())
-    location = Location(search="?nu_step=-1&compare=everything&tab=9")
+    location = Location(search="?nu_step=-1&compare=everything&tab=9&preset=Z")
     s.connect(location=location)
     page = build_page(s, location=location)
     s.start()
-    assert s.analysis.nu_step == 0.005 and s.response.compare == "none"
+    assert s.analysis.nu_step == 0.005 and s.response.compare == "none" and s.state.preset == "A"
     assert "could not be applied" in s.message
     tabs = next(iter(page.main[0].select(pn.Tabs)))
     assert tabs.active == 0 and tabs.objects[0].objects
