@@ -6,6 +6,15 @@ from slosh_core import preset
 
 
 @pytest.fixture
+def panel_state():
+    """Forget Panel's global state after a dashboard test (use with ``pytest.mark.usefixtures``)."""
+    yield
+    from app.testing import reset_panel_state  # only the dashboard's tests import the app
+
+    reset_panel_state()
+
+
+@pytest.fixture
 def system_a():
     return preset("A")
 

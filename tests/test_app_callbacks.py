@@ -20,7 +20,7 @@ from app.request import RunRequest
 from app.runner import LatestTask, run_inline
 from app.session import AppSession, live_rows
 from app.state import DOF_NAMES
-from app.testing import ImmediateExecutor, ManualClock, ManualExecutor, reset_panel_state
+from app.testing import ImmediateExecutor, ManualClock, ManualExecutor
 from app.views.controls import controls
 from app.views.history import HISTORY_COLUMNS, time_histories
 from app.views.phase import PHASE_PAIRS, phase_portraits
@@ -31,10 +31,7 @@ from slosh_core.coefficients import coefficients
 SHORT = {"t_end": 50, "dt": 0.1}
 
 
-@pytest.fixture(autouse=True)
-def panel_state():
-    yield
-    reset_panel_state()
+pytestmark = pytest.mark.usefixtures("panel_state")
 
 
 @pytest.fixture

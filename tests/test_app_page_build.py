@@ -9,7 +9,7 @@ from panel.theme import Bootstrap
 from app.runner import run_inline
 from app.session import AppSession
 from app.state import INITIAL_FIELDS, ZETA_FIELDS
-from app.testing import ImmediateExecutor, ManualClock, reset_panel_state
+from app.testing import ImmediateExecutor, ManualClock
 from app.views.controls import advanced, controls
 from app.views.history import HISTORY_COLUMNS, time_histories
 from app.views.phase import phase_portraits
@@ -18,10 +18,7 @@ ADVANCED_INPUTS = {"d", "h", "mu", "nu1", "B0", *ZETA_FIELDS, *INITIAL_FIELDS, "
 ADVANCED_SELECTS = {"dt", "truncation", "baffle_formula"}
 
 
-@pytest.fixture(autouse=True)
-def panel_state():
-    yield
-    reset_panel_state()
+pytestmark = pytest.mark.usefixtures("panel_state")
 
 
 @pytest.fixture

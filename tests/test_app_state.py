@@ -16,14 +16,9 @@ from app.state import (
     matching_preset,
     preset_values,
 )
-from app.testing import reset_panel_state
 from slosh_core import PRESETS, SystemParams, preset
 
-
-@pytest.fixture(autouse=True)
-def panel_state():
-    yield
-    reset_panel_state()
+pytestmark = pytest.mark.usefixtures("panel_state")
 
 
 @pytest.fixture
