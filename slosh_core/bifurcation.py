@@ -501,13 +501,6 @@ class _PlanarBatch:
         self.evaluations = 0
         self.free = pmap.planar
 
-    def _map(self, Y, nus, Es, rows=None):
-        """Return ``(y(2π), ok)`` for lanes ``Y`` (``rows``: their coefficient rows, if already computed)."""
-        check_cancel(self.cancel)
-        self.evaluations += 1
-        res = self.pmap.run(Y, nus, Es, rows=rows)
-        return res.y, res.status == 0
-
     def jacobians(self, Y, nus, Es):
         """Return ``(r, J, ok)``: residuals and ``∂G/∂y`` over the planar coordinates, (K, m), (K, m, m)."""
         check_cancel(self.cancel)

@@ -204,19 +204,17 @@ class PeriodMap:
         return out
 
     # ------------------------------------------------------------------ lanes
-    def run(self, y: np.ndarray, nu, E, periods: int = 1, rows: np.ndarray | None = None) -> LaneRun:
+    def run(self, y: np.ndarray, nu, E, periods: int = 1) -> LaneRun:
         """Integrate lanes ``y`` (B, 2n) over ``periods`` forcing periods from ``τ = 0``; return a :class:`LaneRun`.
 
-        Tail statistics cover the last period; ``rows`` may pass the coefficient rows of ``(nu, E)`` computed
-        before (:meth:`rows`). Many lanes go through
+        Tail statistics cover the last period. Many lanes go through
         :func:`~slosh_core.engine.integrate_lanes` (split over threads); a few call the compiled kernel
-        directly, which saves the per-call set-up that dominates one-lane corrector iterations.
+        directly, which saves the per-call set-up that dominates calls of a few short lanes.
         """
         y = np.array(y, dtype=float, ndmin=2)
         B = y.shape[0]
-        if rows is None:
-            nu = np.asarray(nu, dtype=float)
-            rows = self.rows(np.full(B, float(nu)) if nu.ndim == 0 else nu, E)
+        nu = np.asarray(nu, dtype=float)
+        rows = self.rows(np.full(B, float(nu)) if nu.ndim == 0 else nu, E)
         steps = self.steps * int(periods)
         self.lane_steps += B * steps
         if B >= 8:
