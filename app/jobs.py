@@ -54,7 +54,7 @@ def analysis_executor() -> Executor:
 
 def is_cancellation(exc: BaseException) -> bool:
     """Return whether ``exc`` says the computation stopped because its token was cancelled."""
-    return isinstance(exc, Cancelled)  # periodic.CancelledError is a Cancelled too
+    return isinstance(exc, Cancelled)
 
 
 def failure_message(exc: BaseException) -> str:

@@ -37,11 +37,11 @@ from .periodic import (
     ConvergenceError,
     PeriodMap,
     ShootingOptions,
-    check_cancel,
     critical_multipliers,
     find_orbit,
     linear_multipliers,
 )
+from .progress import check_cancel
 
 Progress = Callable[[int, int, str], None]
 
@@ -257,7 +257,7 @@ def bifurcation_points(params: SystemParams, nu_from: float, nu_to: float, progr
     the swirling branch of every symmetry-breaking pitchfork is followed, which gives the pitchforks'
     criticality (supercritical: the swirl exists where the planar response is unstable). ``progress(done,
     total, message)`` is called as the work proceeds; ``cancel`` is a token whose ``cancelled`` attribute,
-    when true, stops the work with :class:`~slosh_core.periodic.CancelledError`.
+    when true, stops the work with :class:`~slosh_core.progress.Cancelled`.
     """
     nu_from, nu_to = _validate_range(nu_from, nu_to)
     if not params.E_ex > 0:
@@ -625,7 +625,7 @@ def bifurcation_set(params: SystemParams, E_from: float, E_to: float, n: int, pr
     period (signs and seeds only); every reported number comes from the full map. A pair of planar folds
     narrower than the cell that the grid continuation steps over is not resolved (its width bounds the
     error of a boundary there; :func:`bifurcation_points` resolves it). ``progress(done, total, message)``;
-    ``cancel.cancelled`` stops with :class:`~slosh_core.periodic.CancelledError`.
+    ``cancel.cancelled`` stops with :class:`~slosh_core.progress.Cancelled`.
     """
     for name, v in (("E_from", E_from), ("E_to", E_to)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= 1):

@@ -14,7 +14,8 @@ import sys
 
 import numpy as np
 
-from .periodic import CancelledError, ConvergenceError
+from .periodic import ConvergenceError
+from .progress import Cancelled
 
 
 def _pair(z) -> list[float]:
@@ -112,7 +113,7 @@ def cmd_bifurcation(args) -> int:
     try:
         d = bifurcation_points(p, args.nu_from, args.nu_to, progress=_progress_bar(args), swirl=not args.no_swirl,
                                steps_per_period=args.steps_per_period)
-    except (ConvergenceError, CancelledError) as exc:
+    except (ConvergenceError, Cancelled) as exc:
         return _fail("bifurcation", exc)
     payload = d.to_dict()
     lines = [f"planar response of {args.preset} at E_ex = {d.E_ex:.6g}, nu_x in [{d.nu_from:.6g}, {d.nu_to:.6g}] "
@@ -149,7 +150,7 @@ def cmd_bifurcation_set(args) -> int:
     try:
         s = bifurcation_set(p, args.E_from, args.E_to, args.n, progress=_progress_bar(args), nu_from=args.nu_from,
                             nu_to=args.nu_to, steps_per_period=args.steps_per_period)
-    except (ConvergenceError, CancelledError) as exc:
+    except (ConvergenceError, Cancelled) as exc:
         return _fail("bifurcation-set", exc)
     if args.csv:
         with open(args.csv, "w", newline="") as fh:

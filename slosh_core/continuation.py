@@ -27,7 +27,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .periodic import ConvergenceError, Linearization, PeriodMap, check_cancel, find_orbit, sort_multipliers
+from .periodic import ConvergenceError, Linearization, PeriodMap, find_orbit, sort_multipliers
+from .progress import check_cancel
 
 KINDS = ("fold", "pitchfork", "period_doubling", "neimark_sacker", "branch_point")
 """Kinds of :class:`SpecialPoint`."""

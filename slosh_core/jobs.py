@@ -21,13 +21,7 @@ Executors (all have ``workers``, ``threads_per_task``, ``submit(fn, *args) -> fu
 Tasks are batches of lanes: a round gives each worker (or each engine thread) one batch, never one
 task per lane (probe: 2 tasks × 20 lanes run 1.9× faster than 40 one-lane tasks on 2 cores).
 
-Progress protocol: either a callable ``progress(done, total, message)`` or an object with
-``init(total, message)``, ``step(done, total, message)`` and ``close()`` (like diffrax's progress meters);
-:func:`as_progress` adapts both. ``done`` counts finished work units (for sweeps: frequency points,
-summed over the lanes) and only grows. :class:`TqdmProgress` draws a terminal bar on stderr.
-
-Cancellation: a :class:`CancelToken` is checked between rounds; a cancelled job raises :class:`Cancelled`
-after storing the pieces it finished.
+Progress and cancellation follow the one protocol of :mod:`slosh_core.progress` (re-exported here).
 """
 
 from __future__ import annotations
@@ -35,135 +29,27 @@ from __future__ import annotations
 import atexit
 import multiprocessing
 import os
-import sys
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from typing import Protocol, runtime_checkable
+
+from .progress import (  # noqa: F401  (re-exported: the names jobs has always offered)
+    CallbackProgress,
+    Cancelled,
+    CancelToken,
+    NullProgress,
+    Progress,
+    TqdmProgress,
+    as_progress,
+)
 
 EXECUTORS = ("processes", "threads")
 DEFAULT_EXECUTOR = "threads"
 
 
-class Cancelled(Exception):
-    """The job was cancelled through its :class:`CancelToken`; finished pieces were kept (in the cache)."""
-
-
 class WorkerError(RuntimeError):
     """A task failed in a worker (a Python error there, or the worker process died)."""
-
-
-class CancelToken:
-    """A thread-safe cancellation flag: ``cancel()`` sets it, ``cancelled`` reads it.
-
-    Long jobs check it between rounds of work (for sweeps: between frequency chunks) and raise
-    :class:`Cancelled`. A token stays cancelled; use a new one for the next job.
-    """
-
-    def __init__(self) -> None:
-        self._event = threading.Event()
-
-    def cancel(self) -> None:
-        """Ask the job holding this token to stop at its next check."""
-        self._event.set()
-
-    @property
-    def cancelled(self) -> bool:
-        """True once :meth:`cancel` was called."""
-        return self._event.is_set()
-
-    def raise_if_cancelled(self, message: str = "cancelled") -> None:
-        """Raise :class:`Cancelled` with ``message`` if the token is cancelled."""
-        if self._event.is_set():
-            raise Cancelled(message)
-
-    def wait(self, timeout: float) -> bool:
-        """Sleep up to ``timeout`` seconds or until cancelled; return ``cancelled``."""
-        return self._event.wait(timeout)
-
-
-# ---------------------------------------------------------------------------------------------- progress
-
-
-@runtime_checkable
-class Progress(Protocol):
-    """Progress meter protocol: ``init`` once, ``step`` with the cumulative count, ``close`` at the end."""
-
-    def init(self, total: int, message: str = "") -> None: ...
-
-    def step(self, done: int, total: int, message: str = "") -> None: ...
-
-    def close(self) -> None: ...
-
-
-class NullProgress:
-    """A progress meter that shows nothing."""
-
-    def init(self, total: int, message: str = "") -> None:
-        pass
-
-    def step(self, done: int, total: int, message: str = "") -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-
-class CallbackProgress:
-    """Adapt a callable ``fn(done, total, message)`` to :class:`Progress` (called on init and every step)."""
-
-    def __init__(self, fn: Callable[[int, int, str], object]) -> None:
-        self.fn = fn
-
-    def init(self, total: int, message: str = "") -> None:
-        self.fn(0, total, message)
-
-    def step(self, done: int, total: int, message: str = "") -> None:
-        self.fn(done, total, message)
-
-    def close(self) -> None:
-        pass
-
-
-class TqdmProgress:
-    """A tqdm bar on stderr (disabled when ``disable`` is True, or None and stderr is not a terminal)."""
-
-    def __init__(self, desc: str = "", disable: bool | None = None, unit: str = "point") -> None:
-        self.desc, self.disable, self.unit = desc, disable, unit
-        self._bar = None
-
-    def init(self, total: int, message: str = "") -> None:
-        from tqdm import tqdm
-
-        disable = (not sys.stderr.isatty()) if self.disable is None else self.disable
-        self._bar = tqdm(total=total, desc=self.desc, unit=self.unit, file=sys.stderr, disable=disable, leave=False)
-        if message:
-            self._bar.set_postfix_str(message, refresh=False)
-
-    def step(self, done: int, total: int, message: str = "") -> None:
-        if self._bar is None:
-            self.init(total)
-        if message:
-            self._bar.set_postfix_str(message, refresh=False)
-        self._bar.update(done - self._bar.n)
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
-            self._bar = None
-
-
-def as_progress(progress) -> Progress:
-    """Return a :class:`Progress` for ``progress``: None, a :class:`Progress` object, or a callable."""
-    if progress is None:
-        return NullProgress()
-    if all(callable(getattr(progress, name, None)) for name in ("init", "step", "close")):
-        return progress
-    if callable(progress):
-        return CallbackProgress(progress)
-    raise TypeError(f"progress = {progress!r} is not allowed: give a callable (done, total, message) or an "
-                    "object with init/step/close")
 
 
 # --------------------------------------------------------------------------------------------- executors

@@ -18,6 +18,16 @@ Mode = tuple[int, int, str]
 DEFAULT_MODES: tuple[Mode, ...] = ((1, 1, "cos"), (1, 1, "sin"), (0, 1, "cos"), (2, 1, "cos"), (2, 1, "sin"))
 """The paper's Table 1: planar and nonplanar primary, axisymmetric, planar and nonplanar secondary."""
 
+MODE_SETS: dict[str, tuple[Mode, ...]] = {
+    "paper-5": DEFAULT_MODES,
+    "8": DEFAULT_MODES + ((1, 2, "cos"), (1, 2, "sin"), (0, 2, "cos")),
+    "12": DEFAULT_MODES + ((1, 2, "cos"), (1, 2, "sin"), (0, 2, "cos"), (3, 1, "cos"), (3, 1, "sin"),
+                           (2, 2, "cos"), (2, 2, "sin")),
+}
+"""Named mode sets that the CLI (``--mode-set``) and the app offer: the paper's five, then the next
+radial m = 1 pair and m = 0 mode (8), then the m = 3 pair and the second m = 2 pair (12). Any other
+tuple of modes is accepted by :class:`SystemParams` too."""
+
 TRUNCATIONS = ("nm", "full")
 BAFFLE_FORMULAS = ("paper", "handbook")
 

@@ -38,7 +38,6 @@ import numpy as np
 from .arrays import read_only
 from .engine import AMPLITUDE_BOUND, LANE_THREADS, integrate_lanes
 from .equations import build_model
-from .jobs import Cancelled
 from .kernels import kernel_for, pack
 from .params import SystemParams
 
@@ -47,17 +46,6 @@ TWO_PI = 2.0 * math.pi
 
 class ConvergenceError(RuntimeError):
     """Newton's method on the period map did not converge (no periodic response found from the guess)."""
-
-
-class CancelledError(Cancelled, RuntimeError):
-    """The computation was cancelled through its cancel token (a :class:`~slosh_core.jobs.Cancelled`, so one
-    ``except Cancelled`` catches cancelled sweeps and cancelled stability analyses alike)."""
-
-
-def check_cancel(cancel) -> None:
-    """Raise :class:`CancelledError` if the duck-typed token ``cancel`` has ``cancelled`` set."""
-    if getattr(cancel, "cancelled", False):
-        raise CancelledError("cancelled by the caller (cancel token set)")
 
 
 @dataclass(frozen=True)

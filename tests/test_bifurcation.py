@@ -9,7 +9,8 @@ from slosh_core import preset
 from slosh_core.bifurcation import bifurcation_points, bifurcation_set
 from slosh_core.cli import main
 from slosh_core.engine import coefficient_matrix, integrate_lanes, with_frequency
-from slosh_core.periodic import CancelledError, periodic_orbit
+from slosh_core.periodic import periodic_orbit
+from slosh_core.progress import Cancelled
 
 
 @pytest.fixture(scope="module")
@@ -130,10 +131,10 @@ def test_cancel_and_bad_input():
     def progress(done, total, message):
         token.cancelled = done > 5
 
-    with pytest.raises(CancelledError):
+    with pytest.raises(Cancelled):
         bifurcation_points(preset("A", E_ex=0.01), 0.8, 1.05, progress=progress, cancel=token)
     token.cancelled = True
-    with pytest.raises(CancelledError):
+    with pytest.raises(Cancelled):
         bifurcation_set(preset("A"), 0.005, 0.01, 3, cancel=token)
     with pytest.raises(ValueError, match="nu_to"):
         bifurcation_points(preset("A"), 1.0, 0.9)

@@ -6,7 +6,8 @@ import pytest
 from slosh_core import preset
 from slosh_core.bifurcation import _special
 from slosh_core.continuation import Continuation, ContinuationOptions, branch_switch, classify
-from slosh_core.periodic import CancelledError, PeriodMap, newton
+from slosh_core.periodic import PeriodMap, newton
+from slosh_core.progress import Cancelled
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +98,7 @@ def test_cancel_token_stops_a_continuation():
         seen.append(p)
         token.cancelled = len(seen) >= 3
 
-    with pytest.raises(CancelledError, match="cancel"):
+    with pytest.raises(Cancelled, match="cancel"):
         c.run(first, 0.8, 1.0, progress=progress)
     assert len(seen) == 3 and seen == sorted(seen)
 
