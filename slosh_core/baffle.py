@@ -7,29 +7,45 @@ the mean free surface and wall-wave amplitude ``η_max``:
   ``ζ_b = δ/(2π)`` added to every sloshing mode;
 - ``'handbook'``: damping ratio ``ζ_b = 2.83 α^{3/2} exp(-4.6 D/a) √(η_max/a)``.
 
-Both are written here as ``ζ_b = gain · √(η_max/d)`` with ``η_max`` in units of ``d``.
+Both are written here as ``ζ_b = gain · √(η_max/d)`` with ``η_max`` in units of ``d``, and registered in
+:data:`BAFFLE_FORMULAS` by the name that ``SystemParams.baffle_formula`` takes.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
 from .params import SystemParams
 
 
+def _paper_gain(alpha: float, depth: float) -> float:
+    """Logarithmic decrement form: ``ζ_b = δ/(2π)``, ``δ = 6√(2π) α^{3/2} depth √(η_max/d)``."""
+    return 6.0 * math.sqrt(2 * math.pi) * alpha**1.5 * depth / (2 * math.pi)
+
+
+def _handbook_gain(alpha: float, depth: float) -> float:
+    """Damping-ratio form ``ζ_b = 2.83 α^{3/2} depth √(η_max/a)``, with ``√(η/a) = √(η/d) · √2``."""
+    return 2.83 * alpha**1.5 * depth * math.sqrt(2.0)
+
+
+BAFFLE_FORMULAS: dict[str, Callable[[float, float], float]] = {"paper": _paper_gain, "handbook": _handbook_gain}
+"""Miles formulas by name: ``gain(alpha, depth)`` with ``alpha = 1 - (1 - w/a)²`` (blocked-area fraction)
+and ``depth = exp(-4.6 D/a)``, returning ``gain`` of ``ζ_b = gain · √(η_max/d)``. A new formula is one
+entry here and its name in :data:`~slosh_core.params.BAFFLE_FORMULA_NAMES` (which validates parameters;
+tests check that both name the same formulas)."""
+
+
 def miles_gain(params: SystemParams) -> float:
-    """Return ``gain`` with ``ζ_b = gain · √(η_max/d)``; 0 when the baffle is off."""
+    """Return ``gain`` with ``ζ_b = gain · √(η_max/d)`` by ``params.baffle_formula``; 0 when the baffle is off."""
     if not params.baffle:
         return 0.0
     a = params.a
     alpha = 1.0 - (1.0 - params.baffle_w / a) ** 2
     depth = math.exp(-4.6 * params.baffle_D / a)
-    if params.baffle_formula == "paper":
-        return 6.0 * math.sqrt(2 * math.pi) * alpha**1.5 * depth / (2 * math.pi)
-    # handbook: √(η/a) = √(η/d) · √(d/a) = √(η/d) · √2
-    return 2.83 * alpha**1.5 * depth * math.sqrt(2.0)
+    return BAFFLE_FORMULAS[params.baffle_formula](alpha, depth)
 
 
 def log_decrement(params: SystemParams, eta_max: float) -> float:

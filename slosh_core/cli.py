@@ -17,10 +17,11 @@ from dataclasses import fields
 import numpy as np
 
 from . import cli_stability, cli_sweep
-from .coefficients import coefficients, truncation_masks
+from .baffle import BAFFLE_FORMULAS
+from .coefficients import TRUNCATIONS, coefficients, truncation_masks
 from .integrate import METHODS, IntegrationError, simulate
 from .linear import linear_frequencies
-from .params import BAFFLE_FORMULAS, PRESETS, TRUNCATIONS, SystemParams, preset
+from .params import PRESETS, SystemParams, preset
 
 _SKIP = {"zeta", "modes", "baffle", "y_free", "truncation", "baffle_formula"}
 
@@ -41,8 +42,8 @@ def add_param_flags(parser: argparse.ArgumentParser) -> None:
         g.add_argument(f"--zeta{i}", type=float, default=None, metavar="X", help=f"modal damping ratio of q{i}")
     g.add_argument("--baffle", dest="baffle", action="store_true", default=None, help="install the ring baffle")
     g.add_argument("--no-baffle", dest="baffle", action="store_false", help="remove the ring baffle")
-    g.add_argument("--baffle-formula", choices=BAFFLE_FORMULAS, default=None, help="Miles formula variant")
-    g.add_argument("--truncation", choices=TRUNCATIONS, default=None, help="nm (default) or full")
+    g.add_argument("--baffle-formula", choices=list(BAFFLE_FORMULAS), default=None, help="Miles formula variant")
+    g.add_argument("--truncation", choices=list(TRUNCATIONS), default=None, help="nm (default) or full")
     g.add_argument("--y-free", dest="y_free", action="store_true", default=None, help="7 DOF: Y free")
     g.add_argument("--modes", type=_modes, default=None, metavar="M,N,CS;…",
                    help="mode set, e.g. '1,1,cos;1,1,sin;0,1,cos;2,1,cos;2,1,sin' (the default); modal damping "
@@ -221,7 +222,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp = command("simulate", cmd_simulate, "one time history; prints tail maxima")
     sp.add_argument("--t-end", type=float, default=2000.0, help="end time (nondimensional)")
     sp.add_argument("--dt", type=float, default=0.1, help="RK4 step / output interval")
-    sp.add_argument("--method", choices=METHODS, default="rk4")
+    sp.add_argument("--method", choices=list(METHODS), default="rk4")
     sp.add_argument("--csv", default=None, metavar="FILE", help="write the time history to FILE")
     for name in ("X", "Y", "q1", "q2", "q3", "q4", "q5"):
         sp.add_argument(f"--{name}", dest=f"init_{name}", type=float, default=None, metavar="X",

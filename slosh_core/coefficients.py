@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -133,20 +134,40 @@ def geometric_integrals(h: float, modes: tuple[Mode, ...], quadrature: tuple[int
     )
 
 
-def truncation_masks(modes: tuple[Mode, ...], truncation: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return boolean masks for ``(M1, M2, U4)`` keeping the Lagrangian's terms of the chosen order.
+Masks = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""Boolean masks of the kept entries of ``(M1, M2, U4)``, shapes ``(n,)*3``, ``(n,)*4``, ``(n,)*4``."""
+
+
+def _nm_masks(order: np.ndarray) -> Masks:
+    """Return the Narimanov–Moiseev masks (the terms of L up to ε⁴)."""
+    m1 = (order[:, None, None] + order[None, :, None] + order[None, None, :]) <= 4
+    prim = order == 1
+    all4 = prim[:, None, None, None] & prim[None, :, None, None] & prim[None, None, :, None] & prim[None, None, None, :]
+    return m1, all4, all4
+
+
+def _full_masks(order: np.ndarray) -> Masks:
+    """Return masks keeping everything of the second-order expansion."""
+    n = len(order)
+    return np.ones((n,) * 3, bool), np.ones((n,) * 4, bool), np.ones((n,) * 4, bool)
+
+
+TRUNCATIONS: dict[str, Callable[[np.ndarray], Masks]] = {"nm": _nm_masks, "full": _full_masks}
+"""Truncations of the Lagrangian by name: ``rule(order) -> (M1, M2, U4) masks`` from the modes'
+Narimanov–Moiseev orders (:func:`mode_order`, 1 primary, 2 secondary). A new truncation is one entry here
+and its name in :data:`~slosh_core.params.TRUNCATION_NAMES` (which validates parameters; tests check
+that both name the same truncations)."""
+
+
+def truncation_masks(modes: tuple[Mode, ...], truncation: str) -> Masks:
+    """Return boolean masks for ``(M1, M2, U4)`` keeping the Lagrangian's terms of ``truncation`` (:data:`TRUNCATIONS`).
 
     ``'nm'``: ``M1[a,b,j]`` where ``o_a + o_b + o_j <= 4``; ``M2`` and ``U4`` only where every index is a
     primary mode (terms up to ε⁴ of L). ``'full'``: everything of the second-order expansion.
     """
-    o = np.array([mode_order(m) for m in modes])
-    n = len(modes)
-    if truncation == "full":
-        return np.ones((n,) * 3, bool), np.ones((n,) * 4, bool), np.ones((n,) * 4, bool)
-    m1 = (o[:, None, None] + o[None, :, None] + o[None, None, :]) <= 4
-    prim = o == 1
-    all4 = prim[:, None, None, None] & prim[None, :, None, None] & prim[None, None, :, None] & prim[None, None, None, :]
-    return m1, all4, all4
+    if truncation not in TRUNCATIONS:
+        raise ValueError(f"truncation = {truncation!r} is not allowed: use one of {tuple(TRUNCATIONS)}")
+    return TRUNCATIONS[truncation](np.array([mode_order(m) for m in modes]))
 
 
 @dataclass(frozen=True)

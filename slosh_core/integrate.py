@@ -5,6 +5,7 @@ Time is nondimensional (``t √(k/M)``), coordinates in units of d. The state is
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -15,7 +16,6 @@ from .equations import Model, ModelError, acceleration, build_model, check_state
 from .kernels import STATUS
 from .params import SystemParams
 
-METHODS = ("rk4", "dop853")
 ENGINES = ("numba", "numpy")
 
 
@@ -119,7 +119,26 @@ def _rhs(model: Model):
     return f
 
 
-def _rk4(model, y0, t_start, t_end, dt, record_every, bound):
+@dataclass(frozen=True)
+class _Run:
+    """One integration for a method of :data:`METHODS`: ``model`` from ``y0`` at ``t_start`` to ``t_end``
+    (nondimensional), step (fixed-step methods) or output interval ``dt``, a sample every ``record_every``
+    steps, ``bound`` on every |coordinate| (units of d), tolerances ``rtol``, ``atol`` (adaptive methods)."""
+
+    model: Model
+    y0: np.ndarray
+    t_start: float
+    t_end: float
+    dt: float
+    record_every: int
+    bound: float
+    rtol: float
+    atol: float
+
+
+def _rk4(run: _Run):
+    model, y0, t_start, t_end, dt, record_every, bound = (run.model, run.y0, run.t_start, run.t_end, run.dt,
+                                                          run.record_every, run.bound)
     f = _rhs(model)
     n_steps = int(round((t_end - t_start) / dt))
     ts, ys = [t_start], [y0]
@@ -156,9 +175,10 @@ def _explain_step_failure(model: Model, t: float, y: np.ndarray, message: str) -
     return f"DOP853 failed at t = {t:.6g}: {message}"
 
 
-def _dop853(model, y0, t_start, t_end, dt, record_every, bound, rtol, atol):
+def _dop853(run: _Run):
+    model, y0, t_start, t_end = run.model, run.y0, run.t_start, run.t_end
     f = _rhs(model)
-    n_out = int(round((t_end - t_start) / (dt * record_every)))
+    n_out = int(round((t_end - t_start) / (run.dt * run.record_every)))
     t_eval = np.linspace(t_start, t_end, n_out + 1)
     failure = {}
     last = {}
@@ -166,7 +186,7 @@ def _dop853(model, y0, t_start, t_end, dt, record_every, bound, rtol, atol):
     def guarded(t, y):
         last["t"], last["y"] = t, y
         try:
-            _guard(model, y, t, bound)
+            _guard(model, y, t, run.bound)
             return f(t, y)
         except ModelError as exc:
             failure.setdefault("at", (t, str(exc)))
@@ -176,7 +196,8 @@ def _dop853(model, y0, t_start, t_end, dt, record_every, bound, rtol, atol):
         return -1.0 if failure else 1.0
 
     stop.terminal = True
-    sol = solve_ivp(guarded, (t_start, t_end), y0, method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol, events=stop)
+    sol = solve_ivp(guarded, (t_start, t_end), y0, method="DOP853", t_eval=t_eval, rtol=run.rtol, atol=run.atol,
+                    events=stop)
     ts, ys = sol.t, sol.y.T
     if failure:
         t_fail = failure["at"][0]
@@ -187,7 +208,9 @@ def _dop853(model, y0, t_start, t_end, dt, record_every, bound, rtol, atol):
     return ts, ys, None
 
 
-def _rk4_compiled(model, y0, t_start, t_end, dt, record_every, bound):
+def _rk4_compiled(run: _Run):
+    model, y0, t_start, t_end, dt, record_every, bound = (run.model, run.y0, run.t_start, run.t_end, run.dt,
+                                                          run.record_every, run.bound)
     n_steps = int(round((t_end - t_start) / dt))
     lanes = integrate_lanes(model.params, y0, t_start, n_steps, dt, record_every=record_every, amplitude_bound=bound)
     rows = lanes.record[0]
@@ -206,6 +229,31 @@ def _rk4_compiled(model, y0, t_start, t_end, dt, record_every, bound):
     elif code == 3:
         reason = f"the response diverged: {reason} {bound:g} d"
     return ts[:good], rows[:good], (t_fail, f"{reason} (at t = {t_fail:.6g})")
+
+
+@dataclass(frozen=True)
+class IntegrationMethod:
+    """An entry of :data:`METHODS`: how :func:`simulate` runs one method.
+
+    Contract of a runner ``engines[name](run)``: integrate the ``_Run``, guard every step (or every
+    evaluation) with the model's checks and ``run.bound``, and return ``(t, y, failure)``: the sample
+    times, the states ``(P, Ṗ)`` there and None, or ``(t_fail, message)`` with the samples before the
+    failure. ``fixed_step``: ``dt`` is the step and must divide the span into whole steps. An engine of
+    :data:`ENGINES` that the method lacks runs its ``'numpy'`` runner.
+    """
+
+    description: str
+    fixed_step: bool
+    engines: dict[str, Callable[[_Run], tuple]]
+
+
+METHODS: dict[str, IntegrationMethod] = {
+    "rk4": IntegrationMethod("classical fixed-step Runge–Kutta, step dt (the paper's scheme)", True,
+                             {"numba": _rk4_compiled, "numpy": _rk4}),
+    "dop853": IntegrationMethod("scipy's adaptive 8th-order Dormand–Prince (rtol, atol), sampled every dt", False,
+                                {"numpy": _dop853}),
+}
+"""Integration methods by name (the CLI's ``--method`` choices)."""
 
 
 def simulate(
@@ -236,7 +284,7 @@ def simulate(
     far); with ``raise_on_error=False`` the partial result is returned with ``info['error']`` set.
     """
     if method not in METHODS:
-        raise ValueError(f"method = {method!r} is not allowed: use one of {METHODS}")
+        raise ValueError(f"method = {method!r} is not allowed: use one of {tuple(METHODS)}")
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r} is not allowed: use one of {ENGINES}")
     _validate_times(t_end, dt, t_start)
@@ -244,16 +292,15 @@ def simulate(
         raise ValueError(f"record_every = {record_every!r} must be a positive integer")
     model = build_model(params)
     y0 = initial_state(model, initial)
-    if method == "rk4":
-        if abs((t_end - t_start) / dt - round((t_end - t_start) / dt)) > 1e-9 * (t_end - t_start) / dt:
-            raise ValueError(f"dt = {dt!r} does not divide t_end - t_start = {t_end - t_start!r} into whole steps")
-        rk4 = _rk4_compiled if engine == "numba" else _rk4
-        ts, ys, failure = rk4(model, y0, t_start, t_end, dt, int(record_every), amplitude_bound)
-    else:
-        ts, ys, failure = _dop853(model, y0, t_start, t_end, dt, int(record_every), amplitude_bound, rtol, atol)
+    entry = METHODS[method]
+    if entry.fixed_step and abs((t_end - t_start) / dt - round((t_end - t_start) / dt)) > 1e-9 * (t_end - t_start) / dt:
+        raise ValueError(f"dt = {dt!r} does not divide t_end - t_start = {t_end - t_start!r} into whole steps")
+    used = engine if engine in entry.engines else "numpy"
+    run = _Run(model, y0, t_start, t_end, dt, int(record_every), amplitude_bound, rtol, atol)
+    ts, ys, failure = entry.engines[used](run)
     n = model.ndof
     P, V = ys[:, :n], ys[:, n:]
-    info = {"engine": engine if method == "rk4" else "numpy"}
+    info = {"engine": used}
     if failure is not None:
         info |= {"error": failure[1], "t_error": failure[0]}
     result = SimulationResult(params, model.dof_names, ts, P, V, wall_height(model, P), method, dt, info)

@@ -28,8 +28,16 @@ MODE_SETS: dict[str, tuple[Mode, ...]] = {
 radial m = 1 pair and m = 0 mode (8), then the m = 3 pair and the second m = 2 pair (12). Any other
 tuple of modes is accepted by :class:`SystemParams` too."""
 
-TRUNCATIONS = ("nm", "full")
-BAFFLE_FORMULAS = ("paper", "handbook")
+TRUNCATION_NAMES = ("nm", "full")
+"""Names of the truncations, the keys of :data:`slosh_core.coefficients.TRUNCATIONS` (which implements them)."""
+
+BAFFLE_FORMULA_NAMES = ("paper", "handbook")
+"""Names of the Miles formulas, the keys of :data:`slosh_core.baffle.BAFFLE_FORMULAS` (which implements them).
+
+The names of these two registries live here, not the registries themselves: this module is the bottom of
+the import graph (coefficients.py and baffle.py import it) and stays light, so it validates
+:class:`SystemParams` against plain names; callers that list choices (CLI, app) read the registries.
+Tests check that each registry's keys equal its names here."""
 
 
 def _check_range(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> None:
@@ -98,13 +106,13 @@ class SystemParams:
         a = self.d / 2
         _check_range("baffle_w", self.baffle_w, 0.0, a, hi_open=True)
         _check_range("baffle_D", self.baffle_D, 0.0, self.h)
-        if self.baffle_formula not in BAFFLE_FORMULAS:
-            raise ValueError(f"baffle_formula = {self.baffle_formula!r} is not allowed: use one of {BAFFLE_FORMULAS}")
+        if self.baffle_formula not in BAFFLE_FORMULA_NAMES:
+            raise ValueError(f"baffle_formula = {self.baffle_formula!r} is not allowed: use one of {BAFFLE_FORMULA_NAMES}")
         _check_range("E_ex", self.E_ex, 0.0, 1.0)
         _check_range("E_ey", self.E_ey, 0.0, 1.0)
         _check_range("nu_x", self.nu_x, 0.0, 20.0, lo_open=True)
-        if self.truncation not in TRUNCATIONS:
-            raise ValueError(f"truncation = {self.truncation!r} is not allowed: use one of {TRUNCATIONS}")
+        if self.truncation not in TRUNCATION_NAMES:
+            raise ValueError(f"truncation = {self.truncation!r} is not allowed: use one of {TRUNCATION_NAMES}")
         if not self.modes:
             raise ValueError("modes is empty: give at least the mode (1, 1, 'cos')")
         for mode in self.modes:

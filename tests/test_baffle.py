@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from slosh_core import build_model, preset
-from slosh_core.baffle import log_decrement, miles_gain, primary_envelope
+from slosh_core.baffle import BAFFLE_FORMULAS, log_decrement, miles_gain, primary_envelope
 from slosh_core.equations import damping_coefficients, eta_max
+from slosh_core.params import BAFFLE_FORMULA_NAMES
 
 
 def test_paper_formula_value():
@@ -56,3 +57,13 @@ def test_envelope_is_rotation_invariant():
     c, s = math.cos(0.7), math.sin(0.7)
     rot = primary_envelope(c * q1 - s * q2, s * q1 + c * q2, c * v1 - s * v2, s * v1 + c * v2, 0.9)
     assert rot == pytest.approx(primary_envelope(q1, q2, v1, v2, 0.9), rel=1e-13)
+
+
+def test_formula_registry_names_the_parameter_choices():
+    assert tuple(BAFFLE_FORMULAS) == BAFFLE_FORMULA_NAMES
+    p = preset("B", baffle=True)
+    for name, gain in BAFFLE_FORMULAS.items():
+        alpha = 1.0 - (1.0 - p.baffle_w / p.a) ** 2
+        assert miles_gain(p.replace(baffle_formula=name)) == gain(alpha, math.exp(-4.6 * p.baffle_D / p.a))
+    with pytest.raises(ValueError, match="baffle_formula = 'linear'.*paper"):
+        p.replace(baffle_formula="linear")

@@ -3,13 +3,14 @@ import pytest
 
 from slosh_core import preset
 from slosh_core.coefficients import (
+    TRUNCATIONS,
     classical_sloshing_mass_ratio,
     coefficients,
     geometric_integrals,
     truncation_masks,
 )
 from slosh_core.modes import sampled_modes, wave_number
-from slosh_core.params import DEFAULT_MODES
+from slosh_core.params import DEFAULT_MODES, TRUNCATION_NAMES
 
 
 def test_quadrature_converged():
@@ -100,3 +101,15 @@ def test_coefficients_are_cached_per_geometry():
     c1 = coefficients(p)
     assert coefficients(p.replace(nu_x=0.5, E_ex=0.0)) is c1
     assert coefficients(p.replace(h=2.4)) is not c1
+
+
+def test_truncation_registry_names_the_parameter_choices():
+    assert tuple(TRUNCATIONS) == TRUNCATION_NAMES
+    for name in TRUNCATIONS:
+        m1, m2, m4 = truncation_masks(DEFAULT_MODES, name)
+        assert m1.shape == (5,) * 3 and m2.shape == m4.shape == (5,) * 4
+    assert truncation_masks(DEFAULT_MODES, "full")[1].all()
+    with pytest.raises(ValueError, match="truncation = 'third'.*nm"):
+        truncation_masks(DEFAULT_MODES, "third")
+    with pytest.raises(ValueError, match="truncation = 'third'"):
+        preset("A", truncation="third")

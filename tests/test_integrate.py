@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from slosh_core import IntegrationError, build_model, energy, preset, simulate
+from slosh_core.integrate import ENGINES, METHODS
 
 from .conftest import conservative
 
@@ -105,3 +106,11 @@ def test_error_reported_without_raising_on_request():
 def test_diverging_response_is_reported():
     with pytest.raises(IntegrationError, match="diverged"):
         simulate(preset("A"), t_end=5.0, dt=0.1, initial={"X": 3.0})
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+@pytest.mark.parametrize("engine", ENGINES)
+def test_every_registered_method_and_engine_runs(method, engine):
+    res = simulate(preset("A"), t_end=4.0, dt=0.1, initial={"q2": 0.01}, method=method, engine=engine)
+    assert res.method == method and res.info["engine"] == (engine if engine in METHODS[method].engines else "numpy")
+    assert len(res.t) == 41 and np.all(np.isfinite(res.P))
