@@ -1,7 +1,8 @@
 """CLI commands of the sweep engine (``slosh sweep``, ``slosh bench``).
 
 ``slosh sweep`` prints a table per direction (``--json``: ``{"up": [rows], "down": [rows], "params": …,
-"settings": …}``, rows with ``nu_x, X, q1 … q5, eta, r2, r5, planar, stopped``; NaN becomes null) and
+"settings": …}``; a row holds ``nu_x``, the amplitude of every coordinate the result carries (``X, q1 …
+q5`` for the paper's modes), ``eta``, ``r2``, ``r5``, ``planar``, ``stopped``; NaN becomes null) and
 shows a progress bar on stderr when stderr is a terminal and ``--json`` is not given. Exit status: 0,
 2 for bad input, 3 if a sweep stopped (its rows say where and why; the output is still complete),
 4 if a worker failed, 130 when interrupted (finished frequencies stay in the cache).
@@ -10,49 +11,37 @@ shows a progress bar on stderr when stderr is a terminal and ``--json`` is not g
 from __future__ import annotations
 
 import csv
-import json
-import math
 import sys
 
-
-def _clean(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    return x
+from .common import add_command, emit, fmt, params_from_args, progress_bar
 
 
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    return f"{v:.5g}" if isinstance(v, float) and math.isfinite(v) else str(v)
+def _table(rows: dict[str, list[dict]], columns: list[str]) -> str:
+    """Return the rows as one text table per direction (a stopped row ends with its message)."""
+    shown = [c for c in columns if c != "stopped"]
+    lines = []
+    for d, rs in rows.items():
+        lines += [f"# {d}", " ".join(f"{c:>9}" for c in shown)]
+        lines += [" ".join(f"{fmt(r[c], 5):>9}" for c in shown) + (f"  {r['stopped']}" if r["stopped"] else "")
+                  for r in rs]
+    return "\n".join(lines)
 
 
 def cmd_sweep(args) -> int:
     """Run an experiment-simulating sweep and print/write its rows."""
-    from .cli import params_from_args
-    from .jobs import TqdmProgress, WorkerError
-    from .sweep import frequency_grid, sweep
+    from ..sweep import frequency_grid, sweep
 
     p = params_from_args(args)
     grid = frequency_grid(args.nu_from, args.nu_to, args.nu_step)
     cache = False if args.no_cache else None
-    bar = TqdmProgress(desc="sweep", disable=True if args.json else None)
     try:
-        res = sweep(p, grid, args.direction, t_per=args.t_per, dt=args.dt, seed=args.seed,
-                    tail_fraction=args.tail_fraction, progress=bar, cache=cache, cache_dir=args.cache_dir,
-                    scheduler=args.scheduler, executor=args.executor, phase=args.phase, on_stop=args.on_stop)
+        with progress_bar(args, "sweep") as bar:
+            res = sweep(p, grid, args.direction, t_per=args.t_per, dt=args.dt, seed=args.seed,
+                        tail_fraction=args.tail_fraction, progress=bar, cache=cache, cache_dir=args.cache_dir,
+                        scheduler=args.scheduler, executor=args.executor, phase=args.phase, on_stop=args.on_stop)
     except KeyboardInterrupt:
         print("slosh sweep: interrupted; finished frequencies are kept in the cache", file=sys.stderr)
         return 130
-    except WorkerError as exc:
-        print(f"slosh sweep: error: {exc}", file=sys.stderr)
-        return 4
     rows = res.rows()
     columns = list(rows[next(iter(rows))][0])
     if args.csv:
@@ -62,22 +51,14 @@ def cmd_sweep(args) -> int:
             for d, rs in rows.items():
                 for r in rs:
                     w.writerow([d, *("" if r[c] is None else r[c] for c in columns)])
-    if args.json:
-        payload = {
-            **rows,
-            "params": p.to_dict(),
-            "settings": {"nu_from": args.nu_from, "nu_to": args.nu_to, "nu_step": args.nu_step, "t_per": args.t_per,
-                         "dt": args.dt, "seed": args.seed, "tail_fraction": args.tail_fraction, "phase": args.phase,
-                         "on_stop": args.on_stop},
-        }
-        print(json.dumps(_clean(payload), allow_nan=False))
-    else:
-        shown = [c for c in columns if c != "stopped"]
-        for d, rs in rows.items():
-            print(f"# {d}")
-            print(" ".join(f"{c:>9}" for c in shown))
-            for r in rs:
-                print(" ".join(f"{_fmt(r[c]):>9}" for c in shown) + (f"  {r['stopped']}" if r["stopped"] else ""))
+    payload = {
+        **rows,
+        "params": p.to_dict(),
+        "settings": {"nu_from": args.nu_from, "nu_to": args.nu_to, "nu_step": args.nu_step, "t_per": args.t_per,
+                     "dt": args.dt, "seed": args.seed, "tail_fraction": args.tail_fraction, "phase": args.phase,
+                     "on_stop": args.on_stop},
+    }
+    emit(args, payload, _table(rows, columns))
     if res.stopped:
         print(f"slosh sweep: {res.stopped}", file=sys.stderr)
         return 3
@@ -86,19 +67,20 @@ def cmd_sweep(args) -> int:
 
 def cmd_bench(args) -> int:
     """Run the main benchmarks and print their figures."""
-    from .bench import format_report, run_benchmarks
+    from ..bench import format_report, run_benchmarks
 
     report = run_benchmarks(quick=args.quick, log=None if args.json else sys.stderr)
-    print(json.dumps(_clean(report)) if args.json else format_report(report))
+    emit(args, report, format_report(report))
     return 0
 
 
-def register(command) -> None:
-    """Add this module's subcommands through ``command(name, func, help) -> subparser``."""
-    from .jobs import EXECUTORS
-    from .sweep import DIRECTIONS, ON_STOP, PHASES
+def register(sub) -> None:
+    """Add ``sweep`` and ``bench`` to the subparsers ``sub``."""
+    from ..jobs import EXECUTORS
+    from ..sweep import DIRECTIONS, ON_STOP, PHASES
 
-    sp = command("sweep", cmd_sweep, "experiment-simulating frequency sweep (the paper's algorithm), up and/or down")
+    sp = add_command(sub, "sweep", cmd_sweep,
+                     "experiment-simulating frequency sweep (the paper's algorithm), up and/or down")
     g = sp.add_argument_group("sweep")
     g.add_argument("--nu-from", type=float, default=0.5, metavar="X", help="first excitation frequency (0.5)")
     g.add_argument("--nu-to", type=float, default=1.3, metavar="X", help="last excitation frequency (1.3)")
@@ -117,5 +99,5 @@ def register(command) -> None:
     g.add_argument("--no-cache", action="store_true", help="neither read nor write the result cache")
     g.add_argument("--scheduler", default=None, metavar="ADDR", help="run on a Dask cluster, e.g. tcp://HOST:8786")
     g.add_argument("--executor", choices=EXECUTORS, default=None, help="local executor (threads)")
-    sp = command("bench", cmd_bench, "engine and sweep benchmarks (RK4 speed, ratios, Fig. 11 set, warm-up)")
+    sp = add_command(sub, "bench", cmd_bench, "engine and sweep benchmarks (RK4 speed, ratios, Fig. 11 set, warm-up)")
     sp.add_argument("--quick", action="store_true", help="shorter runs (less accurate figures)")

@@ -1,89 +1,32 @@
 """CLI commands of the stability analysis (``slosh periodic``, ``slosh bifurcation``, ``slosh bifurcation-set``).
 
-All take the system-parameter flags of :mod:`slosh_core.cli` (``--preset``, ``--nu-x``, ``--E-ex`` …) and
-``--json``. A value outside its allowed range exits with status 2 and one line; a periodic response
-that cannot be found exits with status 3.
+All take the system-parameter flags of :mod:`slosh_core.cli.common` (``--preset``, ``--nu-x``, ``--E-ex``,
+``--mode-set`` …) and ``--json``; their JSON and text name whatever coordinates the result carries. A
+value outside its allowed range exits with status 2 and one line; a periodic response that cannot be
+found (or a cancelled analysis) exits with status 3.
 """
 
 from __future__ import annotations
 
 import csv
-import json
 import math
-import sys
 
 import numpy as np
 
-from .periodic import ConvergenceError
-from .progress import Cancelled
-
-
-def _pair(z) -> list[float]:
-    z = complex(z)
-    return [z.real, z.imag]
-
-
-def _clean(obj):
-    """Return ``obj`` with arrays as lists, complex numbers as ``[re, im]`` and non-finite floats as None."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, (complex, np.complexfloating)):
-        return _pair(obj)
-    if isinstance(obj, (np.bool_, bool)):
-        return bool(obj)
-    if isinstance(obj, (np.integer, int)):
-        return int(obj)
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if math.isfinite(obj) else None
-    return obj
-
-
-def _emit(args, payload: dict, text: str) -> None:
-    if args.json:
-        print(json.dumps(_clean(payload), allow_nan=False))
-    else:
-        print(text)
+from .common import add_command, emit, params_from_args, progress_bar
 
 
 def _fmt_mu(mu) -> str:
+    """Return Floquet multipliers as ``re+im i (|modulus|)``, comma-separated."""
     return ", ".join(f"{z.real:+.5f}{z.imag:+.5f}i (|{abs(z):.5f}|)" for z in mu)
-
-
-def _progress_bar(args):
-    """Return a terminal progress callback on stderr (None with ``--json`` or when stderr is not a TTY)."""
-    if args.json or not sys.stderr.isatty():
-        return None
-
-    def show(done, total, message):
-        width = 30
-        k = int(width * done / max(total, 1))
-        sys.stderr.write(f"\r[{'#' * k}{'.' * (width - k)}] {message[:50]:<50}")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-    return show
-
-
-def _fail(command: str, exc: Exception) -> int:
-    print(f"slosh {command}: {exc}", file=sys.stderr)
-    return 3
 
 
 def cmd_periodic(args) -> int:
     """Find the (planar) periodic response at ``--nu-x``, ``--E-ex``; print amplitudes and Floquet multipliers."""
-    from .cli import params_from_args
-    from .periodic import periodic_orbit
+    from ..periodic import periodic_orbit
 
     p = params_from_args(args)
-    try:
-        orbit = periodic_orbit(p, steps_per_period=args.steps_per_period)
-    except ConvergenceError as exc:
-        return _fail("periodic", exc)
+    orbit = periodic_orbit(p, steps_per_period=args.steps_per_period)
     payload = {
         "nu_x": orbit.nu_x, "E_ex": p.E_ex, "period": orbit.period, "amplitudes": orbit.amplitudes,
         "radii": orbit.radii, "multipliers_planar": orbit.multipliers_planar,
@@ -100,21 +43,18 @@ def cmd_periodic(args) -> int:
               f"{_fmt_mu(orbit.multipliers_planar)}",
               f"nonplanar multipliers ({'stable' if orbit.stable_nonplanar else 'UNSTABLE'}): "
               f"{_fmt_mu(orbit.multipliers_nonplanar)}"]
-    _emit(args, payload, "\n".join(lines))
+    emit(args, payload, "\n".join(lines))
     return 0
 
 
 def cmd_bifurcation(args) -> int:
     """Continue the planar response over ``[--nu-from, --nu-to]``; print special points and unstable intervals."""
-    from .bifurcation import bifurcation_points
-    from .cli import params_from_args
+    from ..bifurcation import bifurcation_points
 
     p = params_from_args(args)
-    try:
-        d = bifurcation_points(p, args.nu_from, args.nu_to, progress=_progress_bar(args), swirl=not args.no_swirl,
+    with progress_bar(args, "bifurcation") as bar:
+        d = bifurcation_points(p, args.nu_from, args.nu_to, progress=bar.step, swirl=not args.no_swirl,
                                steps_per_period=args.steps_per_period)
-    except (ConvergenceError, Cancelled) as exc:
-        return _fail("bifurcation", exc)
     payload = d.to_dict()
     lines = [f"planar response of {args.preset} at E_ex = {d.E_ex:.6g}, nu_x in [{d.nu_from:.6g}, {d.nu_to:.6g}] "
              f"({len(d.branch.nu_x)} continuation points)"]
@@ -137,21 +77,18 @@ def cmd_bifurcation(args) -> int:
         if sw.note:
             lines.append(f"    {sw.note}")
     lines += [f"note: {n}" for n in d.notes]
-    _emit(args, payload, "\n".join(lines))
+    emit(args, payload, "\n".join(lines))
     return 0
 
 
 def cmd_bifurcation_set(args) -> int:
     """Boundary of the unstable planar response in (nu_x, E_ex) for ``--n`` values of E_ex, and E_min."""
-    from .bifurcation import bifurcation_set
-    from .cli import params_from_args
+    from ..bifurcation import bifurcation_set
 
     p = params_from_args(args)
-    try:
-        s = bifurcation_set(p, args.E_from, args.E_to, args.n, progress=_progress_bar(args), nu_from=args.nu_from,
+    with progress_bar(args, "bifurcation set") as bar:
+        s = bifurcation_set(p, args.E_from, args.E_to, args.n, progress=bar.step, nu_from=args.nu_from,
                             nu_to=args.nu_to, steps_per_period=args.steps_per_period)
-    except (ConvergenceError, Cancelled) as exc:
-        return _fail("bifurcation-set", exc)
     if args.csv:
         with open(args.csv, "w", newline="") as fh:
             w = csv.writer(fh)
@@ -170,22 +107,22 @@ def cmd_bifurcation_set(args) -> int:
     e_min = "not found" if math.isnan(s.E_min) else f"{s.E_min:.6f} (at nu_x = {s.nu_min:.5f})"
     lines.append(f"E_min = {e_min}")
     lines += [f"note: {n}" for n in s.notes]
-    _emit(args, payload, "\n".join(lines))
+    emit(args, payload, "\n".join(lines))
     return 0
 
 
-def register(command) -> None:
-    """Add this module's subcommands through ``command(name, func, help) -> subparser``."""
+def register(sub) -> None:
+    """Add ``periodic``, ``bifurcation`` and ``bifurcation-set`` to the subparsers ``sub``."""
     steps_help = "RK4 steps per forcing period of the shooting method (default 128)"
-    sp = command("periodic", cmd_periodic, "periodic response at --nu-x, --E-ex by shooting; Floquet multipliers")
+    sp = add_command(sub, "periodic", cmd_periodic, "periodic response at --nu-x, --E-ex by shooting; Floquet multipliers")
     sp.add_argument("--steps-per-period", type=int, default=None, metavar="N", help=steps_help)
-    sp = command("bifurcation", cmd_bifurcation,
+    sp = add_command(sub, "bifurcation", cmd_bifurcation,
                  "special points of the planar response in nu_x at --E-ex (pitchforks, folds …) and unstable intervals")
     sp.add_argument("--nu-from", type=float, default=0.8, metavar="X", help="start of the nu_x range (default 0.8)")
     sp.add_argument("--nu-to", type=float, default=1.05, metavar="X", help="end of the nu_x range (default 1.05)")
     sp.add_argument("--no-swirl", action="store_true", help="skip the swirling branches (and the criticality)")
     sp.add_argument("--steps-per-period", type=int, default=None, metavar="N", help=steps_help)
-    sp = command("bifurcation-set", cmd_bifurcation_set,
+    sp = add_command(sub, "bifurcation-set", cmd_bifurcation_set,
                  "region of unstable planar response in (nu_x, E_ex) and the minimum E_ex for nonplanar motion")
     sp.add_argument("--E-from", type=float, default=0.002, metavar="X", help="smallest E_ex (default 0.002)")
     sp.add_argument("--E-to", type=float, default=0.015, metavar="X", help="largest E_ex (default 0.015)")
