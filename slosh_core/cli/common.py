@@ -111,8 +111,8 @@ def _zeta(args: argparse.Namespace, base: tuple[float, ...], n_modes: int) -> tu
     elif len(given) == n_modes:
         zeta = list(given)
     else:
-        raise ValueError(f"zeta has {len(given)} values but the model has {n_modes} modes: give one per mode "
-                         f"or one for all")
+        raise ValueError(f"zeta = {','.join(map(str, given))} has {len(given)} values but the model has {n_modes} "
+                         f"modes: give one per mode or one for all")
     for i in range(1, MAX_NAMED_MODES + 1):
         value = getattr(args, f"zeta{i}", None)
         if value is None:
