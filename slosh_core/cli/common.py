@@ -41,7 +41,7 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
-def flag(name: str) -> str:
+def _flag(name: str) -> str:
     """Return the option string of a field name (``nu_x`` → ``--nu-x``)."""
     return "--" + name.replace("_", "-")
 
@@ -64,7 +64,7 @@ def add_param_flags(parser: argparse.ArgumentParser) -> None:
     for f in fields(SystemParams):
         if f.name in _SKIP:
             continue
-        g.add_argument(flag(f.name), dest=f.name, type=float, default=None, metavar="X", help=f"set {f.name}")
+        g.add_argument(_flag(f.name), dest=f.name, type=float, default=None, metavar="X", help=f"set {f.name}")
     g.add_argument("--baffle", dest="baffle", action="store_true", default=None, help="install the ring baffle")
     g.add_argument("--no-baffle", dest="baffle", action="store_false", help="remove the ring baffle")
     g.add_argument("--baffle-formula", choices=list(BAFFLE_FORMULAS), default=None, help="Miles formula variant")

@@ -117,13 +117,13 @@ def register(sub) -> None:
     sp = add_command(sub, "periodic", cmd_periodic, "periodic response at --nu-x, --E-ex by shooting; Floquet multipliers")
     sp.add_argument("--steps-per-period", type=int, default=None, metavar="N", help=steps_help)
     sp = add_command(sub, "bifurcation", cmd_bifurcation,
-                 "special points of the planar response in nu_x at --E-ex (pitchforks, folds …) and unstable intervals")
+                     "special points of the planar response in nu_x at --E-ex (pitchforks, folds …) and unstable intervals")
     sp.add_argument("--nu-from", type=float, default=0.8, metavar="X", help="start of the nu_x range (default 0.8)")
     sp.add_argument("--nu-to", type=float, default=1.05, metavar="X", help="end of the nu_x range (default 1.05)")
     sp.add_argument("--no-swirl", action="store_true", help="skip the swirling branches (and the criticality)")
     sp.add_argument("--steps-per-period", type=int, default=None, metavar="N", help=steps_help)
     sp = add_command(sub, "bifurcation-set", cmd_bifurcation_set,
-                 "region of unstable planar response in (nu_x, E_ex) and the minimum E_ex for nonplanar motion")
+                     "region of unstable planar response in (nu_x, E_ex) and the minimum E_ex for nonplanar motion")
     sp.add_argument("--E-from", type=float, default=0.002, metavar="X", help="smallest E_ex (default 0.002)")
     sp.add_argument("--E-to", type=float, default=0.015, metavar="X", help="largest E_ex (default 0.015)")
     sp.add_argument("--n", type=int, default=30, metavar="N", help="number of E_ex values (default 30)")
