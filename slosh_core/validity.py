@@ -9,9 +9,10 @@ result is classified by two measures, both dimensionless:
 
 Classes (``inside`` / ``marginal`` / ``outside``), limits :data:`WALL_LIMITS` and :data:`SLOPE_LIMITS`,
 justified in docs/model.md ("Free surface and validity") from where slosh's own 'nm' and 'full' truncations
-start to disagree (``python benchmarks/validity_thresholds.py`` measures it): below ``η_w/a = 0.15`` the
-two agree to about 1 % (up to 4 % near a secondary resonance), between 0.15 and 0.30 they differ by up to
-about 7 %, and beyond 0.30 by 13–46 % or the 'full' mass matrix loses positive definiteness. A result's class
+start to disagree (``python benchmarks/validity_thresholds.py`` measures it on 60 planar runs of Systems A and
+B): up to ``η_w/a = 0.15`` the two agree to 1 %, except near the secondary resonance ``2ν_x ≈ ν(0,1)`` where
+they differ by up to 6 %; between 0.15 and 0.30 by up to 7 %; beyond 0.30 by up to 46 %, and there the
+'full' mass matrix loses positive definiteness in 14 of 19 runs. A result's class
 is the worse of its two measures' classes.
 """
 

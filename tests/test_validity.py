@@ -77,3 +77,23 @@ def test_bound_from_amplitudes_is_exact_for_planar_and_above_for_swirl():
             assert bound.max_wall_wave_over_a == pytest.approx(exact.max_wall_wave_over_a, rel=0.05)
         else:
             assert bound.max_wall_wave_over_a <= math.sqrt(2) * 1.3 * exact.max_wall_wave_over_a
+
+
+def _cli_json(capsys, *argv):
+    from slosh_core.cli import main
+
+    assert main([*argv, "--json"]) == 0
+    import json
+
+    return json.loads(capsys.readouterr().out)
+
+
+def test_cli_simulate_and_periodic_report_validity(capsys):
+    out = _cli_json(capsys, "simulate", "--preset", "A", "--nu-x", "0.9", "--E-ex", "0.01", "--t-end", "2000",
+                    "--dt", "0.1", "--q2", "0.01", "--q5", "0.001")
+    assert set(out["validity"]) == {"max_wall_wave_over_a", "max_slope", "class"}
+    assert out["validity"]["class"] == "outside" and out["validity_tail"]["class"] == "outside"
+    small = _cli_json(capsys, "periodic", "--preset", "A", "--nu-x", "0.8", "--E-ex", "0.001")
+    orbit = periodic_orbit(preset("A", nu_x=0.8, E_ex=0.001))
+    assert small["validity"] == of_orbit(orbit).to_dict()
+    assert small["validity"]["class"] == "inside"

@@ -179,6 +179,12 @@ def fmt(value, digits: int = 6) -> str:
     return str(value)
 
 
+def describe_validity(v) -> str:
+    """Return ``'inside (wall wave 0.12 a, slope 0.19)'`` for a :class:`~slosh_core.validity.Validity`."""
+    bound = " at most" if v.bound else ""
+    return f"{v.cls} (wall wave{bound} {v.max_wall_wave_over_a:.3g} a, slope{bound} {v.max_slope:.3g})"
+
+
 @contextmanager
 def progress_bar(args: argparse.Namespace, desc: str):
     """Yield a :class:`~slosh_core.progress.TqdmProgress` on stderr (off with ``--json`` or off a terminal)."""

@@ -12,10 +12,11 @@ import csv
 
 import numpy as np
 
+from .. import validity
 from ..coefficients import coefficients, truncation_masks
 from ..integrate import METHODS, simulate
 from ..linear import linear_frequencies
-from .common import MAX_NAMED_MODES, add_command, emit, fmt, params_from_args
+from .common import MAX_NAMED_MODES, add_command, describe_validity, emit, fmt, params_from_args
 
 _COORDINATE_FLAGS = ("X", "Y", *(f"q{i}" for i in range(1, MAX_NAMED_MODES + 1)))
 
@@ -69,8 +70,11 @@ def cmd_simulate(args) -> int:
             w.writerow(["t", *res.dof_names, *("d" + n for n in res.dof_names), "eta"])
             for row in np.column_stack([res.t, res.P, res.V, res.eta]):
                 w.writerow([f"{x:.10g}" for x in row])
-    payload = {"tail_max": tail, "t_end": float(res.t[-1]), "n_samples": len(res.t), "params": p.to_dict()}
+    whole, last = validity.of_simulation(res), validity.of_simulation(res, tail_fraction=0.1)
+    payload = {"tail_max": tail, "t_end": float(res.t[-1]), "n_samples": len(res.t), "params": p.to_dict(),
+               "validity": whole.to_dict(), "validity_tail": last.to_dict()}
     text = "max |.| over the last 10 % of the run:\n" + "\n".join(f"  {k:>4} = {fmt(v)}" for k, v in tail.items())
+    text += f"\nmodel validity: whole run {describe_validity(whole)}; last 10 % {describe_validity(last)}"
     emit(args, payload, text)
     return 0
 

@@ -13,7 +13,8 @@ import math
 
 import numpy as np
 
-from .common import add_command, emit, params_from_args, progress_bar
+from .. import validity
+from .common import add_command, describe_validity, emit, params_from_args, progress_bar
 
 
 def _fmt_mu(mu) -> str:
@@ -27,13 +28,14 @@ def cmd_periodic(args) -> int:
 
     p = params_from_args(args)
     orbit = periodic_orbit(p, steps_per_period=args.steps_per_period)
+    valid = validity.of_orbit(orbit)
     payload = {
         "nu_x": orbit.nu_x, "E_ex": p.E_ex, "period": orbit.period, "amplitudes": orbit.amplitudes,
         "radii": orbit.radii, "multipliers_planar": orbit.multipliers_planar,
         "multipliers_nonplanar": orbit.multipliers_nonplanar, "stable": orbit.stable,
         "stable_planar": orbit.stable_planar, "stable_nonplanar": orbit.stable_nonplanar,
         "y0": orbit.y0, "newton_iterations": orbit.newton_iterations, "residual": orbit.residual,
-        "steps_per_period": orbit.steps_per_period,
+        "steps_per_period": orbit.steps_per_period, "validity": valid.to_dict(),
     }
     lines = [f"periodic response at nu_x = {orbit.nu_x:.6g}, E_ex = {p.E_ex:.6g} (Newton: {orbit.newton_iterations} "
              f"iterations, residual {orbit.residual:.2e}, {orbit.steps_per_period} RK4 steps per period)",
@@ -42,7 +44,8 @@ def cmd_periodic(args) -> int:
     lines += [f"planar multipliers    ({'stable' if orbit.stable_planar else 'UNSTABLE'}): "
               f"{_fmt_mu(orbit.multipliers_planar)}",
               f"nonplanar multipliers ({'stable' if orbit.stable_nonplanar else 'UNSTABLE'}): "
-              f"{_fmt_mu(orbit.multipliers_nonplanar)}"]
+              f"{_fmt_mu(orbit.multipliers_nonplanar)}",
+              f"model validity over the period: {describe_validity(valid)}"]
     emit(args, payload, "\n".join(lines))
     return 0
 
