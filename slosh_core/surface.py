@@ -3,7 +3,7 @@
 Units: ``r`` and ``η`` in tank diameters ``d`` (radius ``a = 1/2``), ``θ`` in radians measured from the
 excitation axis X (θ = 0), counter-clockwise seen from above (towards +Y). Every mode of the model's mode
 set contributes (not only the paper's five); each ``ψ_n`` has zero mean over the disc (``k a`` is a zero of
-``J_m'``), so the liquid's volume is conserved exactly (docs/model.md, "Free surface and validity").
+``J_m'``), so the liquid's volume is conserved exactly (docs/model.md §11).
 
 Crest angle: the wall trace's first azimuthal harmonic, ``η(a, θ) ≈ c(t) cos θ + s(t) sin θ + …``, gives the
 crest direction ``θ_c = atan2(s, c)`` and the harmonic's amplitude ``√(c² + s²)``. A planar wave keeps

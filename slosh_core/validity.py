@@ -1,6 +1,6 @@
 """Where the weakly nonlinear model holds: the largest wall wave, the steepest slope, and a class.
 
-The multimodal model expands the liquid domain about the mean free surface (docs/model.md §3), so its small
+The multimodal model expands the liquid domain about the mean free surface (docs/model.md §6.2), so its small
 parameter is the wave steepness: ``k₁ η_w`` with ``k₁ a = 1.8412`` and ``η_w`` the wall-wave amplitude. A
 result is classified by two measures, both dimensionless:
 
@@ -8,7 +8,7 @@ result is classified by two measures, both dimensionless:
 - ``max_slope``: ``max_{r,θ,t} |∇η|``.
 
 Classes (``inside`` / ``marginal`` / ``outside``), limits :data:`WALL_LIMITS` and :data:`SLOPE_LIMITS`,
-justified in docs/model.md ("Free surface and validity") from where slosh's own 'nm' and 'full' truncations
+justified in docs/model.md §11 from where slosh's own 'nm' and 'full' truncations
 start to disagree (``python benchmarks/validity_thresholds.py`` measures it on 60 planar runs of Systems A and
 B): up to ``η_w/a = 0.15`` the two agree to 1 %, except near the secondary resonance ``2ν_x ≈ ν(0,1)`` where
 they differ by up to 6 %; between 0.15 and 0.30 by up to 7 %; beyond 0.30 by up to 46 %, and there the
