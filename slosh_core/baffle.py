@@ -41,7 +41,8 @@ def primary_envelope(q1, q2, v1, v2, omega: float):
     """Return ``√λ_max(P)``, ``P_ij = q_i q_j + q̇_i q̇_j / ω²`` (i, j ∈ {1, 2}): the primary wave's amplitude.
 
     Exact for any single-harmonic planar, swirling or elliptic primary wave at frequency ``ω``; works
-    elementwise on arrays.
+    elementwise on arrays. The one definition: the compiled kernels embed this function's source
+    (:mod:`slosh_core.kernels.codegen`) and call it on scalars, so it must stay compilable by numba.
     """
     w2 = 1.0 / omega**2
     p11 = q1 * q1 + v1 * v1 * w2

@@ -30,7 +30,9 @@ class Model:
     ``damping[i]`` multiplies ``Ṗ_i`` (``2ζ_x``, ``2ζ_n ν_n M0_nn``); ``baffle_damping[i]`` is the part that
     is multiplied by ``√(η_max/d)`` (Miles); ``forcing[i]`` the excitation amplitude on ``P_i``;
     ``wall[i]`` the wave height at ``(a, 0)`` per unit ``P_i``; ``primary = (i_q1, i_q2)`` the indices of
-    the primary modes (``i_q2 = -1`` when the mode set lacks it) and ``wall_primary = ψ1(a, 0)``.
+    the primary modes (``i_q2 = -1`` when the mode set lacks it), ``wall_primary = ψ1(a, 0)`` and
+    ``nu_primary`` the natural frequency of mode (1, 1, cos); ``omega_ref`` the reference frequency of the
+    baffle's amplitude estimator (:func:`reference_frequency`).
     """
 
     params: SystemParams
@@ -51,6 +53,7 @@ class Model:
     omega_ref: float
     primary: tuple[int, int]
     wall_primary: float
+    nu_primary: float
 
     @property
     def ndof(self) -> int:
@@ -62,6 +65,18 @@ class Model:
         if name not in self.dof_names:
             raise ValueError(f"unknown coordinate {name!r}: this model has {list(self.dof_names)}")
         return self.dof_names.index(name)
+
+
+def reference_frequency(nu_x: float, excited: bool, nu_primary: float) -> float:
+    """Return the frequency ω of the baffle's amplitude estimator (MODEL.md §5): ``nu_x`` if ``excited``, else
+    ``nu_primary``.
+
+    A forced response's primary wave oscillates at the excitation frequency ``ν_x``, a free one at the natural
+    frequency of mode (1, 1, cos). Frequencies in any one unit (``√(k/M)``, or ``ν_x`` in scaled time). Scalars
+    only: the compiled kernels embed this function's source (:mod:`slosh_core.kernels.codegen`), so it must stay
+    compilable by numba.
+    """
+    return nu_x if excited else nu_primary
 
 
 def build_model(params: SystemParams) -> Model:
@@ -101,6 +116,7 @@ def build_model(params: SystemParams) -> Model:
     i1 = n_r + c.modes.index((1, 1, "cos"))
     i2 = n_r + c.modes.index((1, 1, "sin")) if (1, 1, "sin") in c.modes else -1
     excited = params.E_ex > 0 or (params.y_free and params.E_ey > 0)
+    nu_primary = float(c.nu[c.modes.index((1, 1, "cos"))])
     return Model(
         params=params,
         slosh=c,
@@ -117,9 +133,10 @@ def build_model(params: SystemParams) -> Model:
         forcing=frozen_array(forcing),
         wall=frozen_array(wall),
         nu_x=params.nu_x,
-        omega_ref=params.nu_x if excited else float(c.nu[c.modes.index((1, 1, "cos"))]),
+        omega_ref=reference_frequency(params.nu_x, excited, nu_primary),
         primary=(i1, i2),
         wall_primary=float(c.psi_wall[c.modes.index((1, 1, "cos"))]),
+        nu_primary=nu_primary,
     )
 
 
