@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .equations import reference_frequency
 from .kernels import STATUS, kernel_for, pack, structure_key
 from .params import SystemParams
 
@@ -137,9 +138,9 @@ def with_frequency(params: SystemParams, rows: np.ndarray, nu_x: float | np.ndar
     if not np.all(np.isfinite(nu)) or np.any(nu <= 0):
         raise ValueError(f"nu_x = {nu_x!r} is not allowed: it must be finite and > 0")
     out[:, i_nu] = nu
-    # as in equations.build_model: the estimator's reference is ν_x when a forcing amplitude is nonzero
+    # a lane is excited when a forcing amplitude is nonzero; an unexcited row holds its own ν of mode (1, 1, cos)
     force = [k for k, t in enumerate(kernel_for(params).terms) if t.kind == "force"]
     excited = np.any(out[:, force] != 0.0, axis=1)
-    out[:, i_ref] = np.where(excited, nu, out[:, i_ref])
+    out[:, i_ref] = [reference_frequency(f, e, ref) for f, e, ref in zip(nu, excited, out[:, i_ref])]
     return out
 

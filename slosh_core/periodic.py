@@ -135,21 +135,19 @@ class PeriodMap:
         kernel = kernel_for(params)
         self.base = pack(params, kernel.terms)
         kinds = [t.kind for t in kernel.terms]
-        div2 = np.isin(kinds, ("K", "U4"))
-        div1 = np.isin(kinds, ("damp", "baffle"))
         force = {t.index[0]: i for i, t in enumerate(kernel.terms) if t.kind == "force"}
         self._force_x = force[0]
         self._nu = kinds.index("nu_x")
         self._ref = kinds.index("omega_ref")
-        # scaled row = A0 + A1/ν + A2/ν² (then forcing, frequency and reference frequency set per lane)
-        self._A0 = np.where(div1 | div2, 0.0, self.base)
-        self._A1 = np.where(div1, self.base, 0.0)
-        self._A2 = np.where(div2, self.base, 0.0)
-        for i in force.values():
-            self._A0[i] = 0.0
+        # scaled row = A0 + A1/ν + A2/ν², by the slots' time powers; forcing and reference frequency are set per
+        # lane, and the excitation frequency is 1 in scaled time
+        power = np.array([t.time_power for t in kernel.terms])
+        per_lane = [self._nu, self._ref, *force.values()]
+        self._A0, self._A1, self._A2 = (np.where(power == p, self.base, 0.0) for p in (0, 1, 2))
+        for A in (self._A0, self._A1, self._A2):
+            A[per_lane] = 0.0
         self._A0[self._nu] = 1.0
-        self._A0[self._ref] = 0.0
-        self._nu1 = float(model.slosh.nu[model.slosh.modes.index((1, 1, "cos"))])
+        self._nu1 = model.nu_primary
         odd = [i for i, name in enumerate(model.dof_names) if name == "Y"]
         n_r = 2 if params.y_free else 1
         odd += [n_r + k for k, mode in enumerate(model.slosh.modes) if mode[2] == "sin"]
