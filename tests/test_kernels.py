@@ -1,5 +1,7 @@
 """Compiled kernels against the reference equations, for every model variant; lane guards."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -95,3 +97,65 @@ def test_with_frequency_equals_repacking():
     free = p.replace(E_ex=0.0, nu_x=p.nu1)
     np.testing.assert_array_equal(with_frequency(p, coefficient_matrix([free]), 0.95)[0],
                                   pack(free.replace(nu_x=0.95)))
+
+
+def test_template_files_are_what_gets_compiled():
+    from slosh_core.kernels import codegen, lanes, solvers
+
+    k = kernel_for(preset("A"))
+    with open(k.path, encoding="utf-8") as f:
+        source = f.read()
+    body_end = source.index(codegen.template_source("lanes.py"))
+    assert source[body_end:] == "\n".join(codegen.template_source(name) for name in codegen.TEMPLATES)
+    for template in (lanes, solvers):
+        for name in ("rk4_lanes", "one_period", "lu_solve", "broyden_lanes", "scaled_rows", "arclength_broyden"):
+            if hasattr(template, name):
+                compiled, written = getattr(k.module, name).py_func.__code__, getattr(template, name).py_func.__code__
+                assert (compiled.co_code, compiled.co_consts) == (written.co_code, written.co_consts), name
+    # the generated part is the model body only: straight-line code, no solver, no template function twice
+    body = source[:body_end]
+    assert not re.search(r"^\s+(for|while) ", body, re.M) and "broyden" not in body
+    assert source.count("def rk4_lanes(") == 1
+
+
+def test_reference_frequency_and_envelope_have_one_definition_for_numpy_and_kernel():
+    import inspect
+
+    from slosh_core.baffle import primary_envelope
+    from slosh_core.engine import coefficient_matrix, frequency_slots, with_frequency
+    from slosh_core.equations import reference_frequency
+
+    p = preset("B", baffle=True, nu_x=0.7)
+    k = kernel_for(p)
+    with open(k.path, encoding="utf-8") as f:
+        source = f.read()
+    for fn in (primary_envelope, reference_frequency):
+        assert source.count(inspect.getsource(fn)) == 1 and source.count(f"def {fn.__name__}(") == 1
+        assert k.module.__dict__[fn.__name__].py_func.__code__.co_code == fn.__code__.co_code
+    q = (0.01, -0.004, 0.002, 0.003)
+    assert k.module.primary_envelope(*q, 0.8) == primary_envelope(*q, 0.8)
+    # the numpy model, with_frequency and the kernel's scaled rows all follow the one rule
+    m, m_free = build_model(p), build_model(p.replace(E_ex=0.0))
+    assert m.omega_ref == reference_frequency(p.nu_x, True, m.nu_primary) == p.nu_x
+    assert m_free.omega_ref == reference_frequency(p.nu_x, False, m.nu_primary) == m.nu_primary
+    i_nu, i_ref = frequency_slots(p)
+    rows = with_frequency(p, coefficient_matrix([p, p.replace(E_ex=0.0)]), 0.95)
+    assert rows[:, i_ref].tolist() == [0.95, m.nu_primary]
+
+
+def test_terms_carry_their_time_power():
+    """Scaling each slot by ν_x^-time_power gives the equations in τ = ν_x t: P'' = P̈ / ν_x² at P' = Ṗ / ν_x."""
+    from slosh_core.kernels import Term
+
+    p = preset("A", truncation="full", y_free=True, baffle=True, baffle_w=0.3, nu_x=0.8, E_ex=0.004, E_ey=0.002)
+    m, k = build_model(p), kernel_for(p)
+    n = m.ndof
+    power = np.array([t.time_power for t in k.terms])
+    scaled = pack(p) / p.nu_x**power
+    rng = np.random.default_rng(3)
+    y, t = 0.03 * rng.normal(size=2 * n), 7.0
+    dy = np.empty(2 * n)
+    assert k.rhs(np.concatenate([y[:n], y[n:] / p.nu_x]), p.nu_x * t, scaled, dy) == 0
+    np.testing.assert_allclose(dy[n:], acceleration(m, y[:n], y[n:], t) / p.nu_x**2, rtol=1e-12, atol=1e-15)
+    with pytest.raises(ValueError, match="kind 'X'"):
+        Term("X", ())
