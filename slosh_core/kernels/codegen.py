@@ -21,7 +21,7 @@ from ..params import SystemParams
 from .terms import Term, structure_key, term_table
 
 KERNEL_VERSION = "5"
-"""Version of the kernels' numerics, part of the result cache's keys."""
+"""Version of the generated kernels: written in their header and part of the sweep results' cache keys."""
 
 TEMPLATES = ("lanes.py", "solvers.py")
 """The fixed algorithms' source files (in this package), in the order they follow the body."""
