@@ -20,8 +20,10 @@ from ..equations import build_model, reference_frequency
 from ..params import SystemParams
 from .terms import Term, structure_key, term_table
 
-KERNEL_VERSION = "5"
-"""Version of the generated kernels: written in their header and part of the sweep results' cache keys."""
+KERNEL_VERSION = "4"
+"""Version of the kernels' numerics: written in their header and part of the sweep results' cache keys, so it
+changes only when results change. Moving the fixed algorithms into template files changed the source (and so
+the compiled files' digests) but not one bit of any result, so stored sweeps stay valid."""
 
 TEMPLATES = ("lanes.py", "solvers.py")
 """The fixed algorithms' source files (in this package), in the order they follow the body."""
