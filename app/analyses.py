@@ -27,9 +27,10 @@ import param
 from slosh_core import CancelToken, SweepResults, SystemParams, linear_frequencies, sweep_many
 from slosh_core.bifurcation import BifurcationDiagram, BifurcationSet, bifurcation_points, bifurcation_set
 from slosh_core.linear import LinearFrequencies
+from slosh_core.progress import Progress, as_progress
 from slosh_core.sweep import SweepSettings, frequency_grid
 
-from .jobs import Report, SharedResults
+from .jobs import SharedResults
 
 SMALL_DAMPER, LARGE_DAMPER = 0.098, 0.15
 """The paper's structural damping ratios of System B in Fig. 11 (ζ_xs, ζ_xb)."""
@@ -187,20 +188,38 @@ class SweepRequest:
     def grid(self) -> np.ndarray:
         return frequency_grid(self.nu_from, self.nu_to, self.nu_step)
 
-    def run(self, progress: Report | None = None, cancel: CancelToken | None = None) -> SweepOutcome:
+    def run(self, progress: Progress | None = None, cancel: CancelToken | None = None) -> SweepOutcome:
         """Return the :class:`SweepOutcome` (raises ``ValueError``, :class:`~slosh_core.Cancelled`, ``WorkerError``)."""
-        first: list[tuple[int, int, str]] = []
-
-        def report(done, total, message=""):
-            if len(first) < 2:  # init, then the look into the cache
-                first.append((done, total, message))
-            if progress is not None:
-                progress(done, total, message)
-
+        meter = CacheLook(as_progress(progress))
         results = sweep_many([c.params for c in self.cases], self.grid, direction="both", t_per=self.t_per,
-                             dt=self.dt, progress=report, cancel=cancel, scheduler=self.scheduler)
-        looked = first[1] if len(first) > 1 else (0, 1, "")
-        return SweepOutcome(self, tuple(results), looked[0] / looked[1] if looked[1] else 0.0)
+                             dt=self.dt, progress=meter, cancel=cancel, scheduler=self.scheduler)
+        return SweepOutcome(self, tuple(results), meter.cached)
+
+
+class CacheLook:
+    """A progress meter that passes everything on to ``meter`` and keeps the sweep's first step: the look into
+    the cache, whose count is the frequency points loaded from it."""
+
+    def __init__(self, meter: Progress):
+        self.meter = meter
+        self.first: tuple[int, int] | None = None
+
+    def init(self, total: int, message: str = "") -> None:
+        self.meter.init(total, message)
+
+    def step(self, done: int, total: int, message: str = "") -> None:
+        if self.first is None:
+            self.first = (done, total)
+        self.meter.step(done, total, message)
+
+    def close(self) -> None:
+        self.meter.close()
+
+    @property
+    def cached(self) -> float:
+        """The fraction of the points that came from the cache (1.0: nothing was computed)."""
+        done, total = self.first or (0, 0)
+        return done / total if total else 0.0
 
 
 # ------------------------------------------------------------------------------------------ stability
@@ -213,10 +232,9 @@ class StabilityOutcome:
     shared: bool
 
 
-def _shared(request, compute, progress: Report | None, cancel: CancelToken | None) -> StabilityOutcome:
+def _shared(request, compute, progress: Progress, cancel: CancelToken | None) -> StabilityOutcome:
     def waiting():
-        if progress is not None:
-            progress(0, 1, "another session is computing the same analysis: waiting for it")
+        progress.step(0, 1, "another session is computing the same analysis: waiting for it")
 
     value, shared = STABILITY_RESULTS.get(request, compute, cancel, waiting)
     return StabilityOutcome(request, value, shared)
@@ -234,13 +252,14 @@ class DiagramRequest:
     def of(cls, params: SystemParams, settings: AnalysisSettings) -> DiagramRequest:
         return cls(_without_frequency(params, settings.nu_from), float(settings.nu_from), float(settings.nu_to))
 
-    def run(self, progress: Report | None = None, cancel: CancelToken | None = None) -> StabilityOutcome:
+    def run(self, progress: Progress | None = None, cancel: CancelToken | None = None) -> StabilityOutcome:
         """Return the outcome whose value is the :class:`~slosh_core.bifurcation.BifurcationDiagram`."""
+        meter = as_progress(progress)
 
         def compute() -> BifurcationDiagram:
-            return bifurcation_points(self.params, self.nu_from, self.nu_to, progress=progress, cancel=cancel)
+            return bifurcation_points(self.params, self.nu_from, self.nu_to, progress=meter.step, cancel=cancel)
 
-        return _shared(self, compute, progress, cancel)
+        return _shared(self, compute, meter, cancel)
 
 
 @dataclass(frozen=True)
@@ -269,15 +288,16 @@ class SetRequest:
         return cls(p, float(settings.E_from), float(settings.E_to), int(settings.E_count), float(settings.nu_from),
                    float(settings.nu_to))
 
-    def run(self, progress: Report | None = None, cancel: CancelToken | None = None) -> StabilityOutcome:
+    def run(self, progress: Progress | None = None, cancel: CancelToken | None = None) -> StabilityOutcome:
         """Return the outcome whose value is a :class:`SetResult`."""
+        meter = as_progress(progress)
 
         def compute() -> SetResult:
-            found = bifurcation_set(self.params, self.E_from, self.E_to, self.E_count, progress=progress,
+            found = bifurcation_set(self.params, self.E_from, self.E_to, self.E_count, progress=meter.step,
                                     cancel=cancel, nu_from=self.nu_from, nu_to=self.nu_to)
             return SetResult(found, linear_frequencies(self.params))
 
-        return _shared(self, compute, progress, cancel)
+        return _shared(self, compute, meter, cancel)
 
 
 # --------------------------------------------------------------------------------- what changed since

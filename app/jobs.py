@@ -2,10 +2,11 @@
 
 A :class:`BackgroundJob` runs one request at a time in the *analysis pool* (:func:`analysis_executor`), a
 pool of its own so that a long sweep never queues in front of the quick recompute runs of the Simulation
-tab. The computation gets a progress callback and a :class:`~slosh_core.CancelToken`; progress comes back
-to the event loop at most :data:`PROGRESS_HZ` times a second, the outcome once, both through the
-session's dispatch (as in :mod:`app.runner`). A new :meth:`BackgroundJob.submit` or :meth:`cancel`
-supersedes the running request: its token is cancelled and whatever it still reports is dropped. Updates
+tab. The computation gets slosh_core's progress protocol, a :class:`LoopProgress` meter, and a
+:class:`~slosh_core.CancelToken`; progress comes back to the event loop at most :data:`PROGRESS_HZ` times a
+second, the outcome once, both through the session's dispatch (as in :mod:`app.runner`). A new
+:meth:`BackgroundJob.submit` or :meth:`cancel` supersedes the running request: its token is cancelled and
+whatever it still reports is dropped. Updates
 sent from the pool may reach the loop out of order (Bokeh defers callbacks added while the document is
 held until the hold ends), so a late "running" or progress update never undoes an outcome.
 
@@ -29,8 +30,9 @@ import param
 from slosh_core import Cancelled, CancelToken
 from slosh_core.jobs import WorkerError
 from slosh_core.periodic import ConvergenceError
+from slosh_core.progress import Progress
 
-from .runner import Dispatch, describe_failure, loop_dispatcher, named_pool
+from .runner import Dispatch, LatestWins, describe_failure, loop_dispatcher, named_pool
 
 log = logging.getLogger(__name__)
 
@@ -42,9 +44,9 @@ PROGRESS_HZ = 10.0
 
 STATUSES = ("idle", "queued", "running", "done", "cancelled", "failed")
 
-Report = Callable[[int, int, str], None]
-Work = Callable[[Report, CancelToken], object]
-"""A computation: ``work(progress, cancel) -> result``; ``progress(done, total, message)`` may be called often."""
+Work = Callable[[Progress, CancelToken], object]
+"""A computation: ``work(progress, cancel) -> result``; ``progress`` is a :class:`slosh_core.progress.Progress`
+meter (``init``/``step``/``close``, steps as often as it likes), ``cancel`` the request's token."""
 
 
 def analysis_executor() -> Executor:
@@ -67,8 +69,54 @@ def failure_message(exc: BaseException) -> str:
     return describe_failure(exc)[1]
 
 
-class BackgroundJob(param.Parameterized):
-    """One long computation at a time for one session; see the module docstring.
+class LoopProgress:
+    """A :class:`slosh_core.progress.Progress` meter (``init``/``step``/``close``) for work in a pool thread
+    whose progress a page shows.
+
+    It keeps the newest ``(done, total, message)`` and hands it to ``send`` (which runs a callback on the
+    session's event loop) at most :data:`PROGRESS_HZ` times a second, the last step (``done == total``) and
+    :meth:`close` at once; there ``show(done, total, message)`` sets the job's parameters, and with them the
+    Panel progress widget bound to them. One meter per run: a new run gets a new one.
+    """
+
+    def __init__(self, send: Callable[[Callable[[], None]], None], show: Callable[[int, int, str], None]):
+        self._send = send
+        self._show = show
+        self._lock = threading.Lock()
+        self._latest: tuple[int, int, str] | None = None
+        self._due = False
+        self._last = 0.0
+
+    def init(self, total: int, message: str = "") -> None:
+        self.step(0, total, message)
+
+    def step(self, done: int, total: int, message: str = "") -> None:
+        now = time.perf_counter()
+        with self._lock:
+            self._latest = (done, total, message)
+            if self._due or (now - self._last < 1.0 / PROGRESS_HZ and done < total):
+                return
+            self._due, self._last = True, now
+        self._send(self._flush)
+
+    def close(self) -> None:
+        """Send the newest count if one is held back (the work reports nothing more)."""
+        with self._lock:
+            if self._latest is None or self._due:
+                return
+            self._due = True
+        self._send(self._flush)
+
+    def _flush(self) -> None:
+        """Runs on the event loop."""
+        with self._lock:
+            latest, self._latest, self._due = self._latest, None, False
+        if latest is not None:
+            self._show(*latest)
+
+
+class BackgroundJob(LatestWins):
+    """One long computation at a time for one session; see the module docstring and :class:`LatestWins`.
 
     ``key`` is the request the shown ``result`` belongs to (compare it with the current request to tell a
     stale result); ``running_key`` the one in the pool. The parameters change on the event loop only.
@@ -84,17 +132,8 @@ class BackgroundJob(param.Parameterized):
     elapsed = param.Number(None, allow_None=True, doc="Seconds the newest finished request took in the worker.")
 
     def __init__(self, executor: Executor | None = None, dispatch: Dispatch | None = None, **params):
-        super().__init__(**params)
-        self._executor = executor or analysis_executor()
-        self._dispatch = dispatch or loop_dispatcher()
-        self._generation = 0
+        super().__init__(executor or analysis_executor(), dispatch or loop_dispatcher(), **params)
         self._token: CancelToken | None = None
-        self._pending: Future | None = None
-        self._closed = False
-        self._report_lock = threading.Lock()
-        self._latest: tuple[int, int, str] | None = None
-        self._report_due = False
-        self._last_report = 0.0
 
     @property
     def busy(self) -> bool:
@@ -106,19 +145,10 @@ class BackgroundJob(param.Parameterized):
 
         Returns a future resolved once the outcome is handled: True if applied, False if dropped.
         """
-        if self._closed:
-            raise RuntimeError("this job's session is closed")
-        self._supersede()
-        generation = self._generation
+        generation = self._next_generation()
         token = self._token = CancelToken()
-        with self._report_lock:
-            self._latest, self._report_due, self._last_report = None, False, 0.0
-        handled: Future = Future()
         self.param.update(status="queued", progress=0.0, detail="waiting for a free worker", running_key=key)
-        future = self._executor.submit(self._run, generation, work, token)
-        self._pending = future
-        future.add_done_callback(lambda done: self._hand_over(generation, key, done, handled))
-        return handled
+        return self._launch(generation, key, self._run, generation, work, token)
 
     def cancel(self, detail: str = "Cancelled.") -> None:
         """Stop the running request (it stops at its next check) and say so; the shown result stays."""
@@ -133,59 +163,29 @@ class BackgroundJob(param.Parameterized):
         self.param.update(status="failed", error=message, detail="", result=None, key=key, running_key=None,
                           elapsed=None, progress=0.0)
 
-    def close(self) -> None:
-        """Stop for good: the session is gone."""
-        self._closed = True
-        self._supersede()
-
     # worker side --------------------------------------------------------------------------------------
     def _supersede(self) -> None:
-        self._generation += 1
+        super()._supersede()
         if self._token is not None:
             self._token.cancel()
-        pending, self._pending = self._pending, None
-        if pending is not None:
-            pending.cancel()
-
-    def _current(self, generation: int) -> bool:
-        return not self._closed and generation == self._generation
 
     def _run(self, generation: int, work: Work, token: CancelToken):
         """Runs in the pool."""
         if not self._current(generation):
             raise Cancelled("superseded before it started")
         self._send(generation, self._mark_running)
+        meter = LoopProgress(lambda callback: self._send(generation, callback), self._show_progress)
         start = time.perf_counter()
-
-        def report(done: int, total: int, message: str = "") -> None:
-            self._report(generation, done, total, message)
-
-        value = work(report, token)
+        value = work(meter, token)
         return value, time.perf_counter() - start
-
-    def _report(self, generation: int, done: int, total: int, message: str) -> None:
-        """Runs in the pool: keep the newest progress, send it if none is on its way and it is time."""
-        if not self._current(generation):
-            return
-        now = time.perf_counter()
-        with self._report_lock:
-            self._latest = (done, total, message)
-            if self._report_due or (now - self._last_report < 1.0 / PROGRESS_HZ and done < total):
-                return
-            self._report_due = True
-            self._last_report = now
-        self._send(generation, lambda: self._show_progress(generation))
 
     def _mark_running(self) -> None:
         if self.status == "queued":  # not after the outcome: a document hold can deliver callbacks out of order
             self.param.update(status="running", detail="started")
 
-    def _show_progress(self, generation: int) -> None:
-        with self._report_lock:
-            latest, self._latest, self._report_due = self._latest, None, False
-        if latest is None or not self._current(generation) or not self.busy:
+    def _show_progress(self, done: int, total: int, message: str) -> None:
+        if not self.busy:
             return
-        done, total, message = latest
         percent = 100.0 * min(max(done / total, 0.0), 1.0) if total else 0.0
         self.param.update(status="running", progress=max(percent, self.progress), detail=message)
 
@@ -197,36 +197,17 @@ class BackgroundJob(param.Parameterized):
         except Exception:  # the session's document is gone
             log.debug("could not dispatch to the session", exc_info=True)
 
-    def _hand_over(self, generation: int, key, work: Future, handled: Future) -> None:
-        if work.cancelled() or not self._current(generation):
-            handled.set_result(False)
-            return
-        try:
-            self._dispatch(lambda: self._deliver(generation, key, work, handled))
-        except Exception:
-            log.debug("could not dispatch a finished analysis", exc_info=True)
-            handled.set_result(False)
+    # event-loop side ----------------------------------------------------------------------------------
+    def _succeeded(self, key, value, elapsed: float) -> None:
+        self.param.update(status="done", progress=100.0, detail="", result=value, key=key, error="",
+                          elapsed=elapsed, running_key=None)
 
-    def _deliver(self, generation: int, key, work: Future, handled: Future) -> None:
-        """Runs on the event loop: show the outcome unless it was superseded meanwhile."""
-        try:
-            if not self._current(generation):
-                return
-            self._pending = None
-            exc = work.exception()
-            if exc is None:
-                value, elapsed = work.result()
-                self.param.update(status="done", progress=100.0, detail="", result=value, key=key, error="",
-                                  elapsed=elapsed, running_key=None)
-            elif is_cancellation(exc):
-                self.param.update(status="cancelled", detail=str(exc), running_key=None)
-            else:
-                self.param.update(status="failed", error=failure_message(exc), detail="", result=None, key=key,
-                                  elapsed=None, running_key=None, progress=0.0)
-            handled.set_result(True)
-        finally:
-            if not handled.done():
-                handled.set_result(False)
+    def _failed(self, key, exc: BaseException) -> None:
+        if is_cancellation(exc):
+            self.param.update(status="cancelled", detail=str(exc), running_key=None)
+        else:
+            self.param.update(status="failed", error=failure_message(exc), detail="", result=None, key=key,
+                              elapsed=None, running_key=None, progress=0.0)
 
 
 class SharedResults:

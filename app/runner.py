@@ -1,5 +1,9 @@
 """Background work for a session: the shared worker pool, delivery to the event loop, latest-wins tasks.
 
+:class:`LatestWins` is the generation and dispatch machinery of every background task; :class:`LatestTask`
+(recompute runs, model tables) and :class:`app.jobs.BackgroundJob` (analyses, with progress and cancel) are
+its two kinds.
+
 Rule of the dashboard: computations run in the executor, never on the Bokeh event loop; their outcomes come
 back through a *dispatch* function that runs a callback on the session's loop (``pn.state.execute`` with
 the session's document). Both are injectable, so tests run work inline or wait on futures.
@@ -94,12 +98,95 @@ def _timed(fn: Callable, *args) -> tuple[object, float]:
     return value, time.perf_counter() - start
 
 
-class LatestTask(param.Parameterized):
-    """Runs one function at a time in the executor; a new :meth:`submit` supersedes the previous one.
+class LatestWins(param.Parameterized):
+    """What every background task of a session shares: one request at a time in the executor, the newest wins.
 
-    A superseded computation is cancelled if it has not started, and its outcome is dropped if it has, so
-    the parameters below only ever show the newest request. They change on the event loop only.
+    Each request is a *generation*. A new one supersedes the previous: that one is cancelled if it has not
+    started, and its outcome is dropped if it has, so the subclass's parameters only ever show the newest
+    request. Outcomes come back through ``dispatch`` and are applied on the event loop by :meth:`_succeeded`
+    or :meth:`_failed`.
     """
+
+    def __init__(self, executor: Executor, dispatch: Dispatch, **params):
+        super().__init__(**params)
+        self._executor = executor
+        self._dispatch = dispatch
+        self._generation = 0
+        self._pending: Future | None = None
+        self._closed = False
+
+    def close(self) -> None:
+        """Stop for good: the session is gone."""
+        self._closed = True
+        self._supersede()
+
+    def _next_generation(self) -> int:
+        """Supersede the current request; return the generation of the next one."""
+        if self._closed:
+            raise RuntimeError(f"this {type(self).__name__}'s session is closed")
+        self._supersede()
+        return self._generation
+
+    def _supersede(self) -> None:
+        self._generation += 1
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            pending.cancel()
+
+    def _current(self, generation: int) -> bool:
+        return not self._closed and generation == self._generation
+
+    def _launch(self, generation: int, key, fn: Callable, *args) -> Future:
+        """Compute ``fn(*args)``, which returns ``(value, seconds taken)``, in the executor as request ``generation``
+        (``key``: what the subclass calls the request, passed back with the outcome).
+
+        Returns a future that resolves once the outcome is handled: True if it was applied, False if it was
+        dropped (superseded, cancelled or the session closed).
+        """
+        handled: Future = Future()
+        work = self._executor.submit(fn, *args)
+        self._pending = work
+        work.add_done_callback(lambda done: self._hand_over(generation, key, done, handled))
+        return handled
+
+    def _hand_over(self, generation: int, key, work: Future, handled: Future) -> None:
+        """Runs in the worker thread (or wherever the future completed): forward to the loop if still wanted."""
+        if work.cancelled() or not self._current(generation):
+            handled.set_result(False)
+            return
+        try:
+            self._dispatch(lambda: self._deliver(generation, key, work, handled))
+        except Exception:  # the session's document is gone
+            log.debug("could not dispatch a finished computation", exc_info=True)
+            handled.set_result(False)
+
+    def _deliver(self, generation: int, key, work: Future, handled: Future) -> None:
+        """Runs on the event loop: apply the outcome unless a newer request superseded it meanwhile."""
+        try:
+            if not self._current(generation):
+                return
+            self._pending = None
+            exc = work.exception()
+            if exc is None:
+                value, elapsed = work.result()
+                self._succeeded(key, value, elapsed)
+            else:
+                self._failed(key, exc)
+            handled.set_result(True)
+        finally:
+            if not handled.done():
+                handled.set_result(False)
+
+    def _succeeded(self, key, value, elapsed: float) -> None:
+        raise NotImplementedError
+
+    def _failed(self, key, exc: BaseException) -> None:
+        raise NotImplementedError
+
+
+class LatestTask(LatestWins):
+    """Runs one function at a time in the executor; a new :meth:`submit` supersedes the previous one (see
+    :class:`LatestWins`). The parameters change on the event loop only."""
 
     result = param.Parameter(None, doc="Value of the newest finished request (the partial history if it stopped).")
     error = param.String("", doc="Readable message of the newest request's failure, '' when it succeeded.")
@@ -107,36 +194,18 @@ class LatestTask(param.Parameterized):
     elapsed = param.Number(None, allow_None=True, doc="Seconds the newest successful request took in the worker.")
 
     def __init__(self, executor: Executor | None = None, dispatch: Dispatch | None = None, **params):
-        super().__init__(**params)
-        self._executor = executor or shared_executor()
-        self._dispatch = dispatch or loop_dispatcher()
-        self._generation = 0
-        self._pending: Future | None = None
-        self._closed = False
+        super().__init__(executor or shared_executor(), dispatch or loop_dispatcher(), **params)
 
     def submit(self, fn: Callable, *args) -> Future:
-        """Compute ``fn(*args)`` in the executor; return a future that resolves once the outcome is handled.
-
-        The returned future's value is True if the outcome was applied to the parameters, False if it was
-        dropped (superseded, cancelled or the session closed).
-        """
-        if self._closed:
-            raise RuntimeError("this task's session is closed")
-        self.cancel()
-        generation = self._generation
-        handled: Future = Future()
-        work = self._executor.submit(_timed, fn, *args)
-        self._pending = work
+        """Compute ``fn(*args)`` in the executor; return a future that resolves once the outcome is handled
+        (True if it was applied to the parameters, False if it was dropped)."""
+        generation = self._next_generation()
         self.busy = True
-        work.add_done_callback(lambda done: self._hand_over(generation, done, handled))
-        return handled
+        return self._launch(generation, None, _timed, fn, *args)
 
     def cancel(self) -> None:
         """Drop the pending request, if any (its outcome will not be shown)."""
-        self._generation += 1
-        pending, self._pending = self._pending, None
-        if pending is not None:
-            pending.cancel()
+        self._supersede()
         self.busy = False
 
     def fail(self, message: str) -> None:
@@ -146,38 +215,12 @@ class LatestTask(param.Parameterized):
 
     def close(self) -> None:
         """Stop for good: the session is gone."""
-        self._closed = True
-        self.cancel()
+        super().close()
+        self.busy = False
 
-    def _current(self, generation: int) -> bool:
-        return not self._closed and generation == self._generation
+    def _succeeded(self, _key, value, elapsed: float) -> None:
+        self.param.update(result=value, error="", elapsed=elapsed, busy=False)
 
-    def _hand_over(self, generation: int, work: Future, handled: Future) -> None:
-        """Runs in the worker thread (or wherever the future completed): forward to the loop if still wanted."""
-        if work.cancelled() or not self._current(generation):
-            handled.set_result(False)
-            return
-        try:
-            self._dispatch(lambda: self._deliver(generation, work, handled))
-        except Exception:  # the session's document is gone
-            log.debug("could not dispatch a finished computation", exc_info=True)
-            handled.set_result(False)
-
-    def _deliver(self, generation: int, work: Future, handled: Future) -> None:
-        """Runs on the event loop: apply the outcome unless a newer request superseded it meanwhile."""
-        try:
-            if not self._current(generation):
-                handled.set_result(False)
-                return
-            self._pending = None
-            exc = work.exception()
-            if exc is None:
-                value, elapsed = work.result()
-                self.param.update(result=value, error="", elapsed=elapsed, busy=False)
-            else:
-                value, message = describe_failure(exc)
-                self.param.update(result=value, error=message, elapsed=None, busy=False)
-            handled.set_result(True)
-        finally:
-            if not handled.done():
-                handled.set_result(False)
+    def _failed(self, _key, exc: BaseException) -> None:
+        value, message = describe_failure(exc)
+        self.param.update(result=value, error=message, elapsed=None, busy=False)

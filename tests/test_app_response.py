@@ -398,7 +398,7 @@ def test_late_updates_do_not_undo_an_outcome():
     job = app_jobs.BackgroundJob(ImmediateExecutor(), dispatch=pending.append)
 
     def work(progress, cancel):
-        progress(1, 2, "half way")
+        progress.step(1, 2, "half way")
         return "value"
 
     job.submit("request", work)
