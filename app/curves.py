@@ -1,6 +1,7 @@
 """Columns of the Response and Bifurcation plots, made from slosh_core's result objects without recomputing.
 
-Every function returns ``{column: NumPy array}`` for one Bokeh ``ColumnDataSource``; the ``empty_*``
+Every function returns ``{column: NumPy array}`` for one Bokeh ``ColumnDataSource``, its columns those of a
+model's :class:`Series` (its coordinates, η and the nonplanar radii, so any mode set); the ``empty_*``
 functions return the same columns with no rows. Amplitudes are in units of d, frequencies over
 ``sqrt(k/M)``. Where a branch changes stability, the stable and the unstable columns both keep the points
 on either side, so the solid and the dashed line meet.
@@ -8,15 +9,14 @@ on either side, so the solid and the dashed line meet.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from slosh_core import SweepResults
 from slosh_core.bifurcation import BifurcationDiagram, BifurcationSet
 
 Columns = dict[str, np.ndarray | list]
-
-COORDINATES = ("X", "q1", "q2", "q3", "q4", "q5", "eta")
-"""Amplitudes a sweep records (6-DOF model), in the order of the paper's figures."""
 
 DIRECTIONS = ("up", "down")
 
@@ -37,25 +37,87 @@ def _empty(names) -> Columns:
     return {name: [] if name in TEXT_COLUMNS else np.zeros(0) for name in names}
 
 
+def radius_column(name: str) -> str:
+    """Return the column of the mean polar radius of coordinate ``name``: ``'r2'`` for ``'q2'`` (paper Fig. 9)."""
+    return f"r{name.removeprefix('q')}"
+
+
+def radii(result, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Return ``{coordinate: mean polar radius array}`` of those of ``names`` whose radius ``result`` (a sweep
+    result or a swirl branch) holds: its fields named by :func:`radius_column` (``r2``, ``r5``)."""
+    return {name: np.asarray(getattr(result, radius_column(name))) for name in names
+            if hasattr(result, radius_column(name))}
+
+
+def _union(first: tuple[str, ...], second: tuple[str, ...]) -> tuple[str, ...]:
+    return (*first, *(name for name in second if name not in first))
+
+
+@dataclass(frozen=True)
+class Series:
+    """The per-frequency quantities the curves of one model show: ``amplitudes`` (max |·| of its coordinates and
+    of ``'eta'``, units of d) and ``radial``, the nonplanar coordinates, whose mean polar radii (columns
+    :func:`radius_column`, units of d) draw the bifurcation track. Columns exist for all of them; a result that
+    lacks a quantity gives NaN there."""
+
+    amplitudes: tuple[str, ...]
+    radial: tuple[str, ...]
+
+    @classmethod
+    def of(cls, dof_names: tuple[str, ...], nonplanar: tuple[str, ...]) -> Series:
+        """Return the series of a model with coordinates ``dof_names``, ``nonplanar`` of them swirling."""
+        return cls((*dof_names, "eta"), tuple(nonplanar))
+
+    def merged(self, other: Series) -> Series:
+        """Return the series of both (this one's first): columns for the figures of either."""
+        return Series(_union(self.amplitudes, other.amplitudes), _union(self.radial, other.radial))
+
+    @property
+    def in_plane(self) -> tuple[str, ...]:
+        """The coordinates that are not nonplanar: the structure's and the planar modes' (the in-plane block)."""
+        return tuple(name for name in self.amplitudes if name != "eta" and name not in self.radial)
+
+    @property
+    def radius_columns(self) -> tuple[str, ...]:
+        return tuple(radius_column(name) for name in self.radial)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Every series column: the amplitudes, then the radii."""
+        return (*self.amplitudes, *self.radius_columns)
+
+    def values(self, amplitudes: dict, result, n: int, with_radii: bool = True) -> dict[str, np.ndarray]:
+        """Return ``{column: array (n,)}``: the ``amplitudes`` mapping's and ``result``'s radii (if ``with_radii``),
+        NaN for those they lack."""
+        missing = np.full(n, np.nan)
+        out = {name: np.asarray(amplitudes.get(name, missing), dtype=float) for name in self.amplitudes}
+        if with_radii:
+            found = radii(result, self.radial)
+            out.update({radius_column(name): found.get(name, missing) for name in self.radial})
+        return out
+
+
 # ------------------------------------------------------------------------------------------------ sweeps
-SWEEP_SERIES = tuple(f"{c}_{d}" for d in DIRECTIONS for c in (*COORDINATES, "r2", "r5"))
-"""Per-frequency values of a sweep pair: ``{coordinate}_{up|down}`` tail amplitudes, ``r2_*``, ``r5_*`` radii."""
+def sweep_column_names(series: Series) -> list[str]:
+    """Return the per-frequency columns of a sweep pair: ``{series}_{up|down}`` (amplitudes and radii)."""
+    return [f"{name}_{d}" for d in DIRECTIONS for name in series.names]
 
 
-def line_column_names() -> list[str]:
-    return ["case", "color", "nu", *SWEEP_SERIES]
+def line_column_names(series: Series) -> list[str]:
+    return ["case", "color", "nu", *sweep_column_names(series)]
 
 
-def point_sweep_column_names() -> list[str]:
-    return ["case", "color", "nu", *SWEEP_SERIES, *(f"{k}_{d}" for d in DIRECTIONS for k in ("motion", "fill"))]
+def point_sweep_column_names(series: Series) -> list[str]:
+    return ["case", "color", "nu", *sweep_column_names(series),
+            *(f"{k}_{d}" for d in DIRECTIONS for k in ("motion", "fill"))]
 
 
-def empty_line_columns() -> Columns:
-    return {name: [] for name in line_column_names()}
+def empty_line_columns(series: Series) -> Columns:
+    return {name: [] for name in line_column_names(series)}
 
 
-def empty_sweep_point_columns() -> Columns:
-    return _empty(point_sweep_column_names())
+def empty_sweep_point_columns(series: Series) -> Columns:
+    return _empty(point_sweep_column_names(series))
 
 
 def motion(result, k: int) -> str:
@@ -65,9 +127,9 @@ def motion(result, k: int) -> str:
     return "planar" if result.planar[k] else "swirling"
 
 
-def sweep_series(results: SweepResults) -> Columns:
-    """Return the up and down sweep of ``results`` on one ascending ``nu`` (tail amplitudes and radii in
-    :data:`SWEEP_SERIES`, NaN where a sweep stopped) and ``motion_up``/``motion_down`` (planar, swirling or
+def sweep_series(results: SweepResults, series: Series) -> Columns:
+    """Return the up and down sweep of ``results`` on one ascending ``nu``: the :func:`sweep_column_names` (NaN
+    where a sweep stopped or does not have the quantity) and ``motion_up``/``motion_down`` (planar, swirling or
     stopped, per frequency)."""
     nu = np.asarray(results["up"].nu_x)
     data: Columns = {"nu": nu}
@@ -76,36 +138,33 @@ def sweep_series(results: SweepResults) -> Columns:
         order = slice(None) if d == "up" else slice(None, None, -1)
         if not np.array_equal(np.asarray(r.nu_x)[order], nu):
             raise ValueError("the up and down sweeps do not share one frequency grid")
-        for name in COORDINATES:
-            data[f"{name}_{d}"] = np.asarray(r.amplitude[name])[order]
-        data[f"r2_{d}"] = np.asarray(r.r2)[order]
-        data[f"r5_{d}"] = np.asarray(r.r5)[order]
+        data.update({f"{name}_{d}": values[order] for name, values in series.values(r.amplitude, r, len(nu)).items()})
         data[f"motion_{d}"] = [motion(r, k) for k in range(len(nu))][order]
     return data
 
 
-def sweep_lines(results: list[SweepResults], labels: list[str], colors: list[str]) -> Columns:
+def sweep_lines(results: list[SweepResults], labels: list[str], colors: list[str], series: Series) -> Columns:
     """Return one row per case for ``multi_line``: ``case``, ``color``, and per row the arrays of ``nu`` and of
-    every :data:`SWEEP_SERIES` column."""
-    series = [sweep_series(r) for r in results]
+    every :func:`sweep_column_names` column."""
+    rows = [sweep_series(r, series) for r in results]
     data: Columns = {"case": list(labels), "color": list(colors)}
-    for name in ("nu", *SWEEP_SERIES):
-        data[name] = [s[name] for s in series]
+    for name in ("nu", *sweep_column_names(series)):
+        data[name] = [row[name] for row in rows]
     return data
 
 
-def sweep_points(results: list[SweepResults], labels: list[str], colors: list[str]) -> Columns:
+def sweep_points(results: list[SweepResults], labels: list[str], colors: list[str], series: Series) -> Columns:
     """Return one row per case and frequency for markers: the :func:`sweep_series` columns, ``case``,
     ``color``, and ``fill_up``/``fill_down`` (the case's colour where the response swirls, else white)."""
     if not results:
-        return empty_sweep_point_columns()
-    series = [sweep_series(r) for r in results]
-    data: Columns = {"case": [label for s, label in zip(series, labels) for _ in s["nu"]],
-                     "color": [color for s, color in zip(series, colors) for _ in s["nu"]]}
-    for name in ("nu", *SWEEP_SERIES):
-        data[name] = np.concatenate([s[name] for s in series])
+        return empty_sweep_point_columns(series)
+    rows = [sweep_series(r, series) for r in results]
+    data: Columns = {"case": [label for row, label in zip(rows, labels) for _ in row["nu"]],
+                     "color": [color for row, color in zip(rows, colors) for _ in row["nu"]]}
+    for name in ("nu", *sweep_column_names(series)):
+        data[name] = np.concatenate([row[name] for row in rows])
     for d in DIRECTIONS:
-        data[f"motion_{d}"] = [m for s in series for m in s[f"motion_{d}"]]
+        data[f"motion_{d}"] = [m for row in rows for m in row[f"motion_{d}"]]
         data[f"fill_{d}"] = [color if m == "swirling" else "white" for color, m in zip(data["color"],
                                                                                        data[f"motion_{d}"])]
     return data
@@ -132,55 +191,62 @@ def split_by_stability(values: np.ndarray, stable: np.ndarray) -> tuple[np.ndarr
     return np.where(stable, values, np.nan), np.where(near, values, np.nan)
 
 
-def branch_column_names() -> list[str]:
-    return ["nu", "stable", "mu_planar", "mu_nonplanar",
-            *(f"{c}_{part}" for c in COORDINATES for part in ("stable", "unstable"))]
+def _by_stability(names, parts: dict[str, np.ndarray], stable: np.ndarray) -> Columns:
+    """Return ``{name}_stable`` and ``{name}_unstable`` of every array in ``parts`` (see :func:`split_by_stability`)."""
+    out: Columns = {}
+    for name in names:
+        out[f"{name}_stable"], out[f"{name}_unstable"] = split_by_stability(parts[name], stable)
+    return out
 
 
-def empty_branch_columns() -> Columns:
-    return _empty(branch_column_names())
+def _stability_names(names) -> list[str]:
+    return [f"{name}_{part}" for name in names for part in ("stable", "unstable")]
 
 
-def branch_columns(diagram: BifurcationDiagram) -> Columns:
+def branch_column_names(series: Series) -> list[str]:
+    return ["nu", "stable", "mu_planar", "mu_nonplanar", *_stability_names(series.amplitudes)]
+
+
+def empty_branch_columns(series: Series) -> Columns:
+    return _empty(branch_column_names(series))
+
+
+def branch_columns(diagram: BifurcationDiagram, series: Series) -> Columns:
     """Return the planar periodic response of ``diagram`` in branch order (``ν_x`` may turn at folds).
 
-    ``mu_planar``, ``mu_nonplanar``: largest Floquet multiplier modulus of each block; ``{coordinate}_stable``
+    ``mu_planar``, ``mu_nonplanar``: largest Floquet multiplier modulus of each block; ``{amplitude}_stable``
     and ``_unstable``: the amplitude over one period where the response is stable / unstable.
     """
     b = diagram.branch
     data: Columns = {"nu": np.asarray(b.nu_x), "stable": np.asarray(b.stable),
                      "mu_planar": np.asarray(b.max_multiplier_planar),
                      "mu_nonplanar": np.asarray(b.max_multiplier_nonplanar)}
-    for name in COORDINATES:
-        values = b.amplitudes.get(name, np.full(len(b.nu_x), np.nan))
-        data[f"{name}_stable"], data[f"{name}_unstable"] = split_by_stability(values, b.stable)
+    data.update(_by_stability(series.amplitudes, series.values(b.amplitudes, b, len(b.nu_x), with_radii=False),
+                              b.stable))
     return data
 
 
-def swirl_column_names() -> list[str]:
-    return ["nu", "mu", *(f"{c}_{part}" for c in (*COORDINATES, "r2", "r5") for part in ("stable", "unstable"))]
+def swirl_column_names(series: Series) -> list[str]:
+    return ["nu", "mu", *_stability_names(series.names)]
 
 
-def empty_swirl_columns() -> Columns:
-    return _empty(swirl_column_names())
+def empty_swirl_columns(series: Series) -> Columns:
+    return _empty(swirl_column_names(series))
 
 
-def swirl_columns(diagram: BifurcationDiagram) -> Columns:
+def swirl_columns(diagram: BifurcationDiagram, series: Series) -> Columns:
     """Return the swirl (nonplanar) branches of ``diagram`` one after another, separated by a NaN row.
 
-    ``r2_*``, ``r5_*``: mean polar radii (the bifurcation track of paper Fig. 9); ``mu``: largest multiplier
-    modulus; ``{coordinate}_stable`` / ``_unstable`` as in :func:`branch_columns`.
+    The radius columns (``r2_*`` …): mean polar radii (the bifurcation track of paper Fig. 9); ``mu``: largest
+    multiplier modulus; ``{amplitude}_stable`` / ``_unstable`` as in :func:`branch_columns`.
     """
     parts: list[Columns] = []
     for sw in diagram.swirl_branches:
         part: Columns = {"nu": np.asarray(sw.nu_x, dtype=float), "mu": np.asarray(sw.max_multiplier, dtype=float)}
-        series = {name: sw.amplitudes.get(name, np.full(len(sw.nu_x), np.nan)) for name in COORDINATES}
-        series.update(r2=sw.r2, r5=sw.r5)
-        for name, values in series.items():
-            part[f"{name}_stable"], part[f"{name}_unstable"] = split_by_stability(values, sw.stable)
+        part.update(_by_stability(series.names, series.values(sw.amplitudes, sw, len(sw.nu_x)), sw.stable))
         parts.append(part)
     if not parts:
-        return empty_swirl_columns()
+        return empty_swirl_columns(series)
     gap = {k: np.array([np.nan]) for k in parts[0]}
     joined = [parts[0]]
     for part in parts[1:]:
@@ -188,12 +254,13 @@ def swirl_columns(diagram: BifurcationDiagram) -> Columns:
     return {k: np.concatenate([p[k] for p in joined]) for k in parts[0]}
 
 
-def point_column_names() -> list[str]:
-    return ["nu", "kind", "name", "marker", "color", "branch", "criticality", "mu", "r2", "r5", *COORDINATES]
+def point_column_names(series: Series) -> list[str]:
+    return ["nu", "kind", "name", "marker", "color", "branch", "criticality", "mu", *series.radius_columns,
+            *series.amplitudes]
 
 
-def empty_point_columns() -> Columns:
-    return _empty(point_column_names())
+def empty_point_columns(series: Series) -> Columns:
+    return _empty(point_column_names(series))
 
 
 def _at(nu_branch: np.ndarray, values: np.ndarray, index: int, nu: float) -> float:
@@ -205,32 +272,30 @@ def _at(nu_branch: np.ndarray, values: np.ndarray, index: int, nu: float) -> flo
     return float((1 - w) * values[i] + w * values[j])
 
 
-def point_columns(diagram: BifurcationDiagram) -> Columns:
+def point_columns(diagram: BifurcationDiagram, series: Series) -> Columns:
     """Return the special points of the planar branch and of the swirl branches, each placed on its branch.
 
     ``kind`` is slosh_core's (``'pitchfork'``, ``'fold'`` …), ``name`` its reading, ``mu`` the critical
-    multiplier's modulus (≈ 1), the coordinates and ``r2``, ``r5`` the branch's values there (0 for the
-    nonplanar ones on the planar branch).
+    multiplier's modulus (≈ 1), the amplitudes and radii the branch's values there (radii 0 on the planar
+    branch, where the nonplanar coordinates rest).
     """
     rows = []
     b = diagram.branch
-    branches = [(diagram.points, np.asarray(b.nu_x), b.amplitudes, None, None)]
-    branches += [(sw.points, np.asarray(sw.nu_x), sw.amplitudes, sw.r2, sw.r5) for sw in diagram.swirl_branches]
-    for points, nu_b, amplitudes, r2, r5 in branches:
+    branches = [(diagram.points, np.asarray(b.nu_x), series.values(b.amplitudes, b, len(b.nu_x), with_radii=False))]
+    branches += [(sw.points, np.asarray(sw.nu_x), series.values(sw.amplitudes, sw, len(sw.nu_x)))
+                 for sw in diagram.swirl_branches]
+    for points, nu_b, values in branches:
         for sp in points:
             row = {"nu": float(sp.nu_x), "kind": sp.kind, "name": POINT_NAMES.get(sp.kind, sp.kind),
                    "marker": POINT_MARKERS.get(sp.kind, "circle"), "color": POINT_COLORS.get(sp.kind, "black"),
                    "branch": sp.branch, "criticality": sp.criticality or "", "mu": abs(complex(sp.multiplier))}
-            for name in COORDINATES:
-                values = amplitudes.get(name)
-                row[name] = np.nan if values is None else _at(nu_b, np.asarray(values), sp.index, sp.nu_x)
-            row["r2"] = 0.0 if r2 is None else _at(nu_b, np.asarray(r2), sp.index, sp.nu_x)
-            row["r5"] = 0.0 if r5 is None else _at(nu_b, np.asarray(r5), sp.index, sp.nu_x)
+            row.update({name: _at(nu_b, v, sp.index, sp.nu_x) for name, v in values.items()})
+            row.update({name: 0.0 for name in series.radius_columns if name not in values})
             rows.append(row)
     if not rows:
-        return empty_point_columns()
+        return empty_point_columns(series)
     return {k: [r[k] for r in rows] if k in TEXT_COLUMNS else np.array([r[k] for r in rows], dtype=float)
-            for k in point_column_names()}
+            for k in point_column_names(series)}
 
 
 # --------------------------------------------------------------------------------------- bifurcation set

@@ -1,7 +1,8 @@
 """Columns of time histories: what the plots draw and what the CSV download writes.
 
-Columns: ``t``, the coordinates (``X``, ``q1`` … ``q5``, units of d), ``eta`` (wave height at (a, 0),
-units of d) and the velocities ``dX``, ``dq1`` … (units of d per nondimensional time), each a NumPy array.
+Columns: ``t``, the model's coordinates (``X``, ``q1`` … one per mode, units of d), ``eta`` (wave height at
+(a, 0), units of d) and the velocities ``dX``, ``dq1`` … (units of d per nondimensional time), each a NumPy
+array. Labels and units: :mod:`app.labels`.
 """
 
 from __future__ import annotations
@@ -20,6 +21,11 @@ Columns = dict[str, np.ndarray]
 def column_names(dof_names: tuple[str, ...]) -> list[str]:
     """Return the column names of a history for coordinates ``dof_names``."""
     return ["t", *dof_names, "eta", *(f"d{name}" for name in dof_names)]
+
+
+def coordinates_of(data: Mapping[str, np.ndarray]) -> tuple[str, ...]:
+    """Return the coordinates of history columns ``data`` (those with a velocity column), in their order."""
+    return tuple(name for name in data if f"d{name}" in data)
 
 
 def empty_columns(dof_names: tuple[str, ...]) -> Columns:

@@ -1,19 +1,20 @@
 """Guided examples: the paper's examples 1–3 (system A) and the Fig. 11 study (system B), one click each.
 
-Each example is a preset plus the state fields it sets, and a sentence on what to look for. Applying one
-switches to recompute mode, so the run starts from the example's initial conditions.
+Each example is a preset plus the state fields it sets, and a sentence on what to look for. The examples are
+the paper's, so they choose its mode set and truncation. Applying one switches to recompute mode, so the run
+starts from the example's initial conditions.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .state import INITIAL_FIELDS, AppState
+from .state import ALL_INITIAL_FIELDS, DEFAULT_MODE_SET, AppState, seed_values
 
-SEEDS = {"init_q2": 0.01, "init_q5": 0.001}
-"""The paper's small nonplanar seeds; the other coordinates start at rest."""
+SEEDS = {field: value for field, value in seed_values(DEFAULT_MODE_SET).items() if value}
+"""The paper's small nonplanar seeds (:data:`app.state.SEEDS`) as state fields."""
 
-_REST = dict.fromkeys(INITIAL_FIELDS, 0.0)
+_REST = dict.fromkeys(ALL_INITIAL_FIELDS, 0.0)
 
 
 @dataclass(frozen=True)
@@ -27,13 +28,13 @@ class GuidedExample:
 
 
 def _system_a(nu_x: float, initial: dict) -> dict:
-    return {"nu_x": nu_x, "E_ex": 0.010, "baffle": False, "truncation": "nm", "dt": 0.1, "t_end": 600,
-            **_REST, **initial}
+    return {"nu_x": nu_x, "E_ex": 0.010, "baffle": False, "mode_set": DEFAULT_MODE_SET, "truncation": "nm",
+            "dt": 0.1, "t_end": 600, **_REST, **initial}
 
 
 def _system_b(nu_x: float, baffle: bool, zeta_x: float) -> dict:
-    return {"nu_x": nu_x, "E_ex": 0.010, "baffle": baffle, "zeta_x": zeta_x, "truncation": "nm", "dt": 0.5,
-            "t_end": 2500, **_REST, **SEEDS}
+    return {"nu_x": nu_x, "E_ex": 0.010, "baffle": baffle, "zeta_x": zeta_x, "mode_set": DEFAULT_MODE_SET,
+            "truncation": "nm", "dt": 0.5, "t_end": 2500, **_REST, **SEEDS}
 
 
 EXAMPLES: tuple[GuidedExample, ...] = (

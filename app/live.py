@@ -3,7 +3,8 @@
 Like an oscilloscope on the rig: every tick of a periodic callback asks the worker pool for the next
 piece of the trajectory, ``simulate(params, t_end=t + n dt, dt, initial=state, t_start=t)``, with the
 parameters the knobs hold *now*. The running state carries over, and the excitation phase ``ν_x t`` stays
-continuous, so turning ``ν_x`` sweeps the frequency by hand as in the paper's experiment.
+continuous, so turning ``ν_x`` sweeps the frequency by hand as in the paper's experiment. Another mode set
+has other coordinates: the run starts again from the initial conditions.
 """
 
 from __future__ import annotations
@@ -50,8 +51,8 @@ class LiveChunk:
 class LiveRunner(param.Parameterized):
     """Advances a running simulation of ``state`` while ``playing``; see the module docstring.
 
-    ``state_vector`` holds ``(P, Ṗ)`` at time ``t``; :meth:`reset` returns to the initial conditions at
-    ``t = 0``. A stopped integration or invalid input pauses the run and sets ``error``.
+    ``state_vector`` holds ``(P, Ṗ)`` at time ``t`` of a model with ``modes``; :meth:`reset` returns to the
+    initial conditions at ``t = 0``. A stopped integration or invalid input pauses the run and sets ``error``.
     """
 
     playing = param.Boolean(False, doc="Whether the periodic callback advances the simulation.")
@@ -71,6 +72,7 @@ class LiveRunner(param.Parameterized):
         self._inflight: Future | None = None
         self._generation = 0
         self._y: np.ndarray | None = None
+        self._modes: tuple | None = None
         self._closed = False
 
     @property
@@ -125,7 +127,10 @@ class LiveRunner(param.Parameterized):
         except ValueError as exc:
             self.param.update(playing=False, error=str(exc))
             return None
+        if self._y is not None and request.params.modes != self._modes:
+            self.reset()
         first = self._y is None
+        self._modes = request.params.modes
         initial = dict(request.initial) if first else self._y
         t0, dt = self.t, request.dt
         t1 = t0 + self.steps_per_tick(dt) * dt

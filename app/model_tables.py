@@ -1,7 +1,8 @@
 """Tables of the model view: the parameters, the linear and coupled frequencies, the nonzero coefficients.
 
 Pure functions of :class:`~slosh_core.SystemParams`; every number comes from :mod:`slosh_core`. Computing
-them builds the modal integrals of a new geometry (tens of ms), so the session runs them in the executor.
+them builds the modal integrals of a new geometry (tens of ms for the paper's modes, seconds for the larger
+mode sets), so the session runs them in the executor.
 """
 
 from __future__ import annotations
@@ -12,12 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from slosh_core import SystemParams, linear_frequencies
+from slosh_core import SystemParams, build_model, linear_frequencies
 from slosh_core.baffle import miles_gain
 from slosh_core.coefficients import coefficients
 
-MODE_NAMES = ("q1", "q2", "q3", "q4", "q5")
-MODE_ROLES = ("planar primary", "nonplanar primary", "axisymmetric", "planar secondary", "nonplanar secondary")
+from .labels import mode_label
+from .state import mode_coordinates
 
 
 @dataclass(frozen=True)
@@ -30,9 +31,15 @@ class ModelSummary:
     coefficients: pd.DataFrame
 
 
+def mode_names(params: SystemParams) -> tuple[str, ...]:
+    """Return the coordinates of ``params``' sloshing modes as its model names them (``q1`` …, in mode order)."""
+    return tuple(mode_coordinates(build_model(params).dof_names, params.modes))
+
+
 def parameter_table(params: SystemParams) -> pd.DataFrame:
     """Return ``(parameter, value)`` rows of ``params`` and of what follows from them (a, h/a, Miles gain)."""
     rows = [(k, str(v)) for k, v in params.to_dict().items() if k not in ("modes", "zeta")]
+    rows += [("sloshing modes", str(len(params.modes)))]
     rows += [(f"zeta{i + 1}", str(z)) for i, z in enumerate(params.zeta)]
     rows += [("a = d/2 (cm)", f"{params.a:g}"), ("h/a", f"{params.h_over_a:.4f}"),
              ("baffle damping ratio / √(η_max/d)", f"{miles_gain(params):.4f}")]
@@ -40,21 +47,25 @@ def parameter_table(params: SystemParams) -> pd.DataFrame:
 
 
 def frequency_table(params: SystemParams) -> pd.DataFrame:
-    """Return the linear sloshing frequencies ν1…ν5 and the coupled (X, q1) frequencies ν_a, ν_b."""
+    """Return the linear sloshing frequency ν_n of every mode (what the mode is, its shape) and the coupled
+    frequencies ν_a, ν_b of the structure and the first mode."""
     lin = linear_frequencies(params)
-    rows = [(f"ν{i + 1}", f"{name} ({role})", nu) for i, (name, role, nu) in
-            enumerate(zip(MODE_NAMES, MODE_ROLES, lin.nu))]
-    rows += [("ν_a", "coupled (X, q1), lower", lin.nu_a), ("ν_b", "coupled (X, q1), upper", lin.nu_b),
+    names = mode_names(params)
+    rows = [(f"ν{i + 1}", mode_label(name, mode), nu) for i, (name, mode, nu) in
+            enumerate(zip(names, params.modes, lin.nu))]
+    pair = f"X, {names[params.modes.index((1, 1, 'cos'))]}"
+    rows += [("ν_a", f"coupled ({pair}), lower", lin.nu_a), ("ν_b", f"coupled ({pair}), upper", lin.nu_b),
              ("1/√(1+μ)", "structure with frozen liquid", lin.nu_structure)]
     return pd.DataFrame(rows, columns=["symbol", "meaning", "value"])
 
 
-def _nonzero(tensor: np.ndarray, symbol: str, symmetric_pairs: tuple[tuple[int, int], ...]):
-    """Yield ``(symbol[indices], value)`` for nonzero entries, one per class of the given index symmetries."""
+def _nonzero(tensor: np.ndarray, symbol: str, symmetric_pairs: tuple[tuple[int, int], ...], names: tuple[str, ...]):
+    """Yield ``(symbol[indices], value)`` for nonzero entries, one per class of the given index symmetries, the
+    indices named by the modes' coordinates ``names``."""
     for idx in itertools.product(range(tensor.shape[0]), repeat=tensor.ndim):
         if any(idx[i] > idx[j] for i, j in symmetric_pairs) or tensor[idx] == 0.0:
             continue
-        yield f"{symbol}[{', '.join(MODE_NAMES[i] for i in idx)}]", float(tensor[idx])
+        yield f"{symbol}[{', '.join(names[i] for i in idx)}]", float(tensor[idx])
 
 
 def coefficient_table(params: SystemParams) -> pd.DataFrame:
@@ -63,7 +74,8 @@ def coefficient_table(params: SystemParams) -> pd.DataFrame:
     ``𝕄(q) = M0 + M1[a, b, j] q_j + M2[a, b, j, l] q_j q_l`` is the sloshing mass matrix.
     """
     c = coefficients(params)  # already truncated
-    rows = list(_nonzero(c.M1, "M1", ((0, 1),))) + list(_nonzero(c.M2, "M2", ((0, 1), (2, 3))))
+    names = mode_names(params)
+    rows = list(_nonzero(c.M1, "M1", ((0, 1),), names)) + list(_nonzero(c.M2, "M2", ((0, 1), (2, 3)), names))
     return pd.DataFrame(rows, columns=["entry", "value"])
 
 

@@ -2,12 +2,15 @@
 
 - Input changes (already throttled by the widgets) start a recompute run in recompute mode; in run-live
   mode the live runner reads them at its next piece.
-- Finished runs replace the plot data (one Bokeh ``ColumnDataSource`` that all plots draw); live pieces are
-  streamed into it with ``rollover``, a bounded window like an oscilloscope's.
+- Finished runs replace the plot data (one Bokeh ``ColumnDataSource`` that all plots draw; a new one when the
+  coordinates change); live pieces are streamed into it with ``rollover``, a bounded window like an
+  oscilloscope's.
 - ``message`` says what is wrong (invalid input, a stopped integration, a failed worker); ``summary``
   describes what the plots show.
 - The Response and Bifurcation tabs' analyses (:mod:`app.studies`) run in the analysis pool
   (:mod:`app.jobs`) and only while their tab is open (:meth:`AppSession.show_view`).
+- ``coordinates`` are those of the model whose history the plots show (``SimulationResult.dof_names``, so
+  ``build_model``'s): a run of another mode set brings its own, and the views rebuild their figures for them.
 - :meth:`connect` puts the parameters and analysis settings in the URL and stops the background work when the
   session closes.
 """
@@ -22,6 +25,7 @@ import param
 from bokeh.models import ColumnDataSource
 
 from slosh_core import MODEL_VERSION, SimulationResult
+from slosh_core.params import MODE_SETS
 
 from .analyses import AnalysisSettings
 from .data import empty_columns, history_columns, history_csv
@@ -29,7 +33,16 @@ from .jobs import analysis_executor
 from .live import Clock, LiveChunk, LiveRunner
 from .model_tables import model_summary
 from .runner import Dispatch, LatestTask, loop_dispatcher, shared_executor
-from .state import CUSTOM, DOF_NAMES, INPUT_FIELDS, PRESET_NAMES, SYSTEM_FIELDS, AppState
+from .state import (
+    CUSTOM,
+    INPUT_FIELDS,
+    MODAL_FIELDS,
+    PRESET_NAMES,
+    SYSTEM_FIELDS,
+    AppState,
+    modal_fields,
+    nonplanar_coordinates,
+)
 from .studies import ResponseStudy, StabilityStudy
 
 log = logging.getLogger(__name__)
@@ -37,8 +50,9 @@ log = logging.getLogger(__name__)
 LIVE_WINDOW = 300.0
 """Nondimensional time the live plots keep (about forty excitation periods)."""
 
-URL_PARAMETERS = {name: name for name in (*INPUT_FIELDS, "mode")}
-"""State fields carried by the page's URL (the preset follows from them)."""
+URL_PARAMETERS = {name: name for name in (*INPUT_FIELDS, "mode") if name not in MODAL_FIELDS}
+"""State fields carried by the page's URL (the preset follows from them), and the modal damping ratios and
+initial conditions of the chosen mode set (:func:`~app.state.modal_fields`, which follow it)."""
 
 ANALYSIS_URL_PARAMETERS = {"nu_from": "nu_from", "nu_to": "nu_to", "nu_step": "nu_step", "t_per": "t_per",
                            "dt": "sweep_dt", "E_from": "E_from", "E_to": "E_to", "E_count": "E_count"}
@@ -56,7 +70,7 @@ def live_rows(dt: float) -> int:
 def describe_run(result: SimulationResult, elapsed: float | None) -> str:
     """Return a one-line description of a finished run: span, samples, time taken, tail amplitudes."""
     tail = result.tail_max()
-    amplitudes = ", ".join(f"|{k}| = {tail[k]:.4f}" for k in ("X", "q1", "q2", "q5", "eta"))
+    amplitudes = ", ".join(f"|{k}| = {tail[k]:.4f}" for k in (*result.dof_names, "eta"))
     took = "" if elapsed is None else f", computed in {1000 * elapsed:.0f} ms"
     stride = result.t[1] - result.t[0] if len(result.t) > 1 else result.dt
     return (f"t = {result.t[0]:g} … {result.t[-1]:g}, {len(result.t)} samples (every {stride:g}){took}. "
@@ -70,6 +84,11 @@ class AppSession(param.Parameterized):
 
     message = param.String("", doc="What prevents the plots from showing the current choices ('' if nothing).")
     summary = param.String("", doc="What the plots show.")
+    coordinates = param.Parameter((), doc="Coordinates of the model whose history the plots show (its dof_names), "
+                                          "a tuple of names.")
+    portraits = param.ListSelector(default=[], objects=[], label="Phase portraits",
+                                   doc="Coordinates whose phase portrait (q, dq/dt) is drawn; at first the "
+                                       "nonplanar modes, whose portraits show the swirling set in.")
 
     def __init__(self, state: AppState | None = None, executor: Executor | None = None,
                  dispatch: Dispatch | None = None, clock: Clock | None = None,
@@ -86,10 +105,13 @@ class AppSession(param.Parameterized):
         self.recompute = LatestTask(executor, dispatch)
         self.model = LatestTask(executor, dispatch)
         self.live = LiveRunner(self.state, executor, dispatch, clock)
-        self.source = ColumnDataSource(empty_columns(DOF_NAMES))
+        self._default_portraits: list[str] = []
+        self._show_coordinates(self.state.dof_names(), MODE_SETS[self.state.mode_set])
+        self.source = ColumnDataSource(empty_columns(self.coordinates))
         self._started = False
         self._closed = False
         self._link_problem = ""
+        self._url_modal: tuple[str, ...] = ()
         self.state.param.watch(self._on_input, list(INPUT_FIELDS))
         self.state.param.watch(self._on_system, list(SYSTEM_FIELDS))
         self.state.param.watch(self._on_mode, "mode")
@@ -114,6 +136,8 @@ class AppSession(param.Parameterized):
             self._apply_linked_preset(location.query_params.get("preset"))
             # the state first: its preset sets the analysis settings, which the link's own then override
             location.sync(self.state, URL_PARAMETERS, on_error=self._url_rejected)
+            self._sync_modal_fields(location)
+            self.state.param.watch(lambda _event: self._sync_modal_fields(location), "mode_set")
             location.sync(self.analysis, ANALYSIS_URL_PARAMETERS, on_error=self._url_rejected)
             location.sync(self.response, RESPONSE_URL_PARAMETERS, on_error=self._url_rejected)
         if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
@@ -138,7 +162,7 @@ class AppSession(param.Parameterized):
     def restart_live(self) -> None:
         """Return the live run to its initial conditions and clear the plots."""
         self.live.reset()
-        self.source.data = empty_columns(DOF_NAMES)
+        self.source.data = empty_columns(self.coordinates)
 
     def csv(self) -> str:
         """Return what the plots show as CSV text (with the current parameters in its header)."""
@@ -196,7 +220,10 @@ class AppSession(param.Parameterized):
         result = self.recompute.result
         shown = isinstance(result, SimulationResult) and len(result.t) > 0
         with pn.io.hold():
-            self.source.data = history_columns(result) if shown else empty_columns(DOF_NAMES)
+            if shown:
+                self._show_history(result, history_columns(result))
+            else:
+                self.source.data = empty_columns(self.coordinates)
             self.summary = describe_run(result, self.recompute.elapsed) if shown else ""
             self._refresh_message()
 
@@ -207,7 +234,7 @@ class AppSession(param.Parameterized):
         columns = history_columns(chunk.result, chunk.new_rows)
         with pn.io.hold():
             if chunk.first:
-                self.source.data = columns
+                self._show_history(chunk.result, columns)
             else:
                 self.source.stream(columns, rollover=live_rows(chunk.result.dt))
             self._live_summary()
@@ -216,6 +243,40 @@ class AppSession(param.Parameterized):
         if self.state.mode == "run live":
             doing = "Running live" if self.live.playing else "Live run paused"
             self.summary = f"{doing}: t = {self.live.t:.1f}; the plots keep the last {LIVE_WINDOW:g} time units."
+
+    def _show_history(self, result: SimulationResult, columns: dict) -> None:
+        """Show ``columns`` of ``result``. A result of other coordinates comes in a new source, for the figures the
+        views build for them: the old figures keep the old one, so no figure ever lacks a column it draws."""
+        if tuple(result.dof_names) == self.coordinates:
+            self.source.data = columns
+            return
+        self.source = ColumnDataSource(columns)
+        self._show_coordinates(result.dof_names, result.params.modes)
+
+    def _show_coordinates(self, dof_names: tuple[str, ...], modes) -> None:
+        """Take the coordinates ``dof_names`` (of a model with ``modes``). The portraits offered are theirs; a
+        choice of the user's keeps the coordinates still there, else the portraits are the nonplanar modes'."""
+        dof_names = tuple(dof_names)
+        if dof_names == self.coordinates:
+            return
+        default = list(nonplanar_coordinates(dof_names, modes))
+        kept = [name for name in self.portraits if name in dof_names]
+        chosen = kept if self.portraits != self._default_portraits and kept else default
+        self._default_portraits = default
+        self.param.portraits.objects = list(dof_names)
+        self.param.update(portraits=chosen, coordinates=dof_names)
+
+    def _sync_modal_fields(self, location) -> None:
+        """Keep the modal damping ratios and initial conditions of the chosen mode set, and no others, in the
+        URL: those a link has are read from it when their mode set is chosen."""
+        wanted = modal_fields(self.state.mode_set)
+        dropped = [f for f in self._url_modal if f not in wanted]
+        added = {f: f for f in wanted if f not in self._url_modal}
+        if dropped:
+            location.unsync(self.state, dropped)
+        if added:
+            location.sync(self.state, added, on_error=self._url_rejected)
+        self._url_modal = wanted
 
     def _apply_linked_preset(self, name) -> None:
         """Apply a hand-written link's ``preset=B`` before its other values (which then override the preset's).

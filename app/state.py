@@ -13,45 +13,121 @@ import math
 import param
 
 from slosh_core import PRESETS, SystemParams
+from slosh_core.params import BAFFLE_FORMULAS, DEFAULT_MODES, MODE_SETS, TRUNCATIONS, Mode
 
+from .labels import is_planar, mode_role
 from .request import RunRequest
 
 CUSTOM = "custom"
 PRESET_NAMES = (*PRESETS, CUSTOM)
 
-DOF_NAMES = ("X", "q1", "q2", "q3", "q4", "q5")
-"""Coordinates of the paper's 6-DOF model (Y ≡ 0), the only variant the dashboard offers."""
+DEFAULT_MODE_SET = next(name for name, modes in MODE_SETS.items() if modes == DEFAULT_MODES)
+"""The mode set a page starts with: the paper's modes, slosh_core's default."""
 
-ZETA_FIELDS = tuple(f"zeta{i}" for i in range(1, 6))
-INITIAL_FIELDS = tuple(f"init_{name}" for name in DOF_NAMES)
+STRUCTURE_DOF = ("X",)
+"""The structure's coordinates in the dashboard's models (Y ≡ 0: the 6-DOF variant and its larger mode sets)."""
 
-PRESET_FIELDS = ("d", "h", "B0", "mu", "nu1", *ZETA_FIELDS, "zeta_x", "baffle_w", "baffle_D")
-"""What a preset fixes: the tank, the liquid and the structure (the paper's systems A and B). The
-excitation, baffle on/off, model options and run settings stay the user's when a preset is chosen."""
 
-SYSTEM_FIELDS = (*PRESET_FIELDS, "nu_x", "E_ex", "baffle", "baffle_formula", "truncation")
+def mode_set_label(name: str) -> str:
+    """Return how the page names mode set ``name``: ``"paper's 5 modes"``, ``'8 modes'`` …"""
+    modes = MODE_SETS[name]
+    return f"paper's {len(modes)} modes" if modes == DEFAULT_MODES else f"{len(modes)} modes"
+
+
+def dof_names_of(mode_set: str) -> tuple[str, ...]:
+    """Return the coordinates of the model of ``mode_set`` as ``build_model`` names them: X, then q1 … one per
+    mode in the set's order (a test checks the two agree; building the model itself takes seconds for 12 modes)."""
+    return (*STRUCTURE_DOF, *(f"q{i}" for i in range(1, len(MODE_SETS[mode_set]) + 1)))
+
+
+def mode_coordinates(dof_names: tuple[str, ...], modes: tuple[Mode, ...]) -> dict[str, Mode]:
+    """Return ``{coordinate: mode}`` of a model's sloshing modes: its last ``len(modes)`` coordinates, in order."""
+    return dict(zip(dof_names[len(dof_names) - len(modes):], modes))
+
+
+def nonplanar_coordinates(dof_names: tuple[str, ...], modes: tuple[Mode, ...]) -> tuple[str, ...]:
+    """Return the coordinates of the nonplanar (sin) modes: those that swirling motion excites."""
+    return tuple(name for name, mode in mode_coordinates(dof_names, modes).items() if not is_planar(mode))
+
+
+def extended_zeta(zeta: tuple[float, ...], n: int) -> tuple[float, ...]:
+    """Return ``n`` modal damping ratios: ``zeta``'s, the modes beyond them damped like its last (as the CLI's
+    ``--modes``)."""
+    return tuple(zeta[:n]) + (zeta[-1],) * max(0, n - len(zeta))
+
+
+_LARGEST = max(MODE_SETS, key=lambda name: len(MODE_SETS[name]))
+ALL_DOF_NAMES = dof_names_of(_LARGEST)
+"""Coordinates of the largest mode set's model: the state holds an initial condition for each."""
+MAX_MODES = len(MODE_SETS[_LARGEST])
+
+ALL_ZETA_FIELDS = tuple(f"zeta{i}" for i in range(1, MAX_MODES + 1))
+ALL_INITIAL_FIELDS = tuple(f"init_{name}" for name in ALL_DOF_NAMES)
+MODAL_FIELDS = (*ALL_ZETA_FIELDS, *ALL_INITIAL_FIELDS)
+"""Fields one per mode or coordinate: a run uses (and the URL carries) those of the chosen mode set only."""
+
+
+def zeta_fields(mode_set: str) -> tuple[str, ...]:
+    """Return the modal damping fields of ``mode_set``'s modes, in their order."""
+    return ALL_ZETA_FIELDS[:len(MODE_SETS[mode_set])]
+
+
+def initial_fields(mode_set: str) -> tuple[str, ...]:
+    """Return the initial-condition fields of ``mode_set``'s coordinates, in their order."""
+    return tuple(f"init_{name}" for name in dof_names_of(mode_set))
+
+
+def modal_fields(mode_set: str) -> tuple[str, ...]:
+    """Return the :data:`MODAL_FIELDS` that ``mode_set`` uses."""
+    return (*zeta_fields(mode_set), *initial_fields(mode_set))
+
+
+SEEDS = {(1, 1, "sin"): 0.01, (2, 1, "sin"): 0.001}
+"""The paper's small nonplanar seeds by mode (q2 = 0.01, q5 = 0.001 in its examples); other coordinates start at rest."""
+
+
+def seed_values(mode_set: str) -> dict[str, float]:
+    """Return the initial-condition fields of ``mode_set`` set to the paper's :data:`SEEDS`, the others 0."""
+    names = dof_names_of(mode_set)
+    modes = mode_coordinates(names, MODE_SETS[mode_set])
+    return {f"init_{name}": SEEDS.get(modes.get(name), 0.0) for name in names}
+
+
+NON_MODAL_PRESET_FIELDS = ("d", "h", "B0", "mu", "nu1", "zeta_x", "baffle_w", "baffle_D")
+PRESET_FIELDS = (*NON_MODAL_PRESET_FIELDS, *ALL_ZETA_FIELDS)
+"""What a preset fixes: the tank, the liquid and the structure (the paper's systems A and B; the damping of modes
+beyond its five as its last). The excitation, baffle on/off, model options and run settings stay the user's."""
+
+SYSTEM_FIELDS = (*PRESET_FIELDS, "nu_x", "E_ex", "baffle", "baffle_formula", "truncation", "mode_set")
 """Every field that enters :class:`~slosh_core.SystemParams`."""
 
-RUN_FIELDS = ("t_end", "dt", *INITIAL_FIELDS)
+RUN_FIELDS = ("t_end", "dt", *ALL_INITIAL_FIELDS)
 INPUT_FIELDS = (*SYSTEM_FIELDS, *RUN_FIELDS)
-"""Every field a simulation depends on; these also travel in the page's URL."""
+"""Every field a simulation depends on; these (of :data:`MODAL_FIELDS` the mode set's only) travel in the URL."""
 
 STEP_SIZES = (0.01, 0.02, 0.05, 0.1, 0.2, 0.25, 0.5, 1.0)
 """Offered RK4 steps: each divides every whole ``t_end``, so a run always has whole steps."""
 
 
+def preset_fields(mode_set: str) -> tuple[str, ...]:
+    """Return the :data:`PRESET_FIELDS` a system of ``mode_set`` uses."""
+    return (*NON_MODAL_PRESET_FIELDS, *zeta_fields(mode_set))
+
+
 def preset_values(name: str) -> dict:
     """Return the state's :data:`PRESET_FIELDS` values of preset ``name``."""
     p = PRESETS[name]
-    values = {f: getattr(p, f) for f in PRESET_FIELDS if f not in ZETA_FIELDS}
-    values.update(zip(ZETA_FIELDS, p.zeta))
+    values = {f: getattr(p, f) for f in NON_MODAL_PRESET_FIELDS}
+    values.update(zip(ALL_ZETA_FIELDS, extended_zeta(p.zeta, MAX_MODES)))
     return values
 
 
-def matching_preset(values: dict) -> str:
-    """Return the name of the preset whose :data:`PRESET_FIELDS` equal ``values``, else ``'custom'``."""
+def matching_preset(values: dict, mode_set: str = DEFAULT_MODE_SET) -> str:
+    """Return the name of the preset whose fields (those of ``mode_set``) equal ``values``, else ``'custom'``."""
+    used = preset_fields(mode_set)
     for name in PRESETS:
-        if all(_same(values[f], v) for f, v in preset_values(name).items()):
+        preset = preset_values(name)
+        if all(_same(values[f], preset[f]) for f in used):
             return name
     return CUSTOM
 
@@ -66,23 +142,62 @@ def system_params_from(values: dict) -> SystemParams:
 
     The dashboard keeps Y ≡ 0; ζ_y follows ζ_x, as in the paper's symmetric systems.
     """
-    fields = {f: values[f] for f in SYSTEM_FIELDS if f not in ZETA_FIELDS}
-    return SystemParams(zeta=tuple(values[f] for f in ZETA_FIELDS), zeta_y=values["zeta_x"], **fields)
+    mode_set = values["mode_set"]
+    fields = {f: values[f] for f in SYSTEM_FIELDS if f not in ALL_ZETA_FIELDS and f != "mode_set"}
+    return SystemParams(zeta=tuple(values[f] for f in zeta_fields(mode_set)), zeta_y=values["zeta_x"],
+                        modes=MODE_SETS[mode_set], **fields)
 
 
 _A = preset_values("A")
+_DEFAULTS = SystemParams()
+
+
+class NameSelector(param.Selector):
+    """A selector of names that reads a name back from the URL: Panel parses a link's ``mode_set=8`` as the
+    number 8, which names the mode set ``'8'``."""
+
+    @classmethod
+    def deserialize(cls, value):
+        return value if value is None else str(value)
 
 
 def _ratio(default, label, doc, bounds=(0.0, 1.0), **kw):
     return param.Number(default, bounds=bounds, label=label, doc=doc, **kw)
 
 
-class AppState(param.Parameterized):
+def _shared_role(name: str) -> str:
+    """Return `` (role)`` of coordinate ``name`` if it is the same mode in every mode set that has it, else ''."""
+    modes = {mode_coordinates(dof_names_of(s), m).get(name) for s, m in MODE_SETS.items()} - {None}
+    return f" ({mode_role(modes.pop())})" if len(modes) == 1 else ""
+
+
+def _modal_parameters() -> dict[str, param.Parameter]:
+    """Return a damping ratio per mode and an initial condition per coordinate of the largest mode set."""
+    seeds = seed_values(DEFAULT_MODE_SET)
+    modes = mode_coordinates(ALL_DOF_NAMES, MODE_SETS[_LARGEST])
+    out: dict[str, param.Parameter] = {}
+    for i, (field, name) in enumerate(zip(ALL_ZETA_FIELDS, modes), 1):
+        out[field] = _ratio(_A[field], f"ζ{i}", f"Modal damping ratio of {name}{_shared_role(name)}.", bounds=(0.0, 0.5))
+    for field, name in zip(ALL_INITIAL_FIELDS, ALL_DOF_NAMES):
+        what = "structure displacement" if name in STRUCTURE_DOF else f"value of {name}{_shared_role(name)}"
+        out[field] = param.Number(seeds.get(field, 0.0), bounds=(-0.5, 0.5), label=f"{name}(0)",
+                                  doc=f"Initial {what}, in units of d.")
+    return out
+
+
+ModalInputs = type("ModalInputs", (param.Parameterized,), {
+    "__module__": __name__, **_modal_parameters(),
+    "__doc__": "The damping ratio of every mode and the initial condition of every coordinate a mode set can "
+               "have (generated from the mode sets: declaring them one by one would repeat the registry)."})
+
+
+class AppState(ModalInputs):
     """The user's choices: preset, excitation, baffle, damping, advanced model inputs and run settings.
 
     Choosing a preset sets :data:`PRESET_FIELDS`; changing one of them afterwards switches ``preset`` to
     the preset the values now match, or to ``'custom'`` (an edit that keeps them equal to the preset keeps
-    its name).
+    its name). The modal damping ratios and initial conditions a run uses are those of ``mode_set``'s modes
+    and coordinates (:meth:`dof_names`); the others keep their values for when a larger set is chosen.
     """
 
     preset = param.Selector(objects=list(PRESET_NAMES), default="A", label="Preset",
@@ -101,28 +216,21 @@ class AppState(param.Parameterized):
     # advanced: tank, liquid, model
     mu = param.Number(_A["mu"], bounds=(0.001, 10.0), label="μ", doc="Liquid mass over the dry mass, m_L/M.")
     nu1 = param.Number(_A["nu1"], bounds=(0.05, 5.0), label="ν1", doc="First sloshing frequency over sqrt(k/M).")
-    zeta1 = _ratio(_A["zeta1"], "ζ1", "Modal damping ratio of q1 (planar primary).", bounds=(0.0, 0.5))
-    zeta2 = _ratio(_A["zeta2"], "ζ2", "Modal damping ratio of q2 (nonplanar primary).", bounds=(0.0, 0.5))
-    zeta3 = _ratio(_A["zeta3"], "ζ3", "Modal damping ratio of q3 (axisymmetric).", bounds=(0.0, 0.5))
-    zeta4 = _ratio(_A["zeta4"], "ζ4", "Modal damping ratio of q4 (planar secondary).", bounds=(0.0, 0.5))
-    zeta5 = _ratio(_A["zeta5"], "ζ5", "Modal damping ratio of q5 (nonplanar secondary).", bounds=(0.0, 0.5))
     B0 = param.Number(_A["B0"], bounds=(1.0, 1e6), label="B0", doc="Bond number ρ g a²/σ (large: no surface tension).")
     h = param.Number(_A["h"], bounds=(0.01, 1000.0), label="h (cm)", doc="Mean liquid depth.")
     d = param.Number(_A["d"], bounds=(0.01, 1000.0), label="d (cm)", doc="Tank diameter.")
-    truncation = param.Selector(objects=["nm", "full"], default="nm", label="Truncation",
+    mode_set = NameSelector(objects=list(MODE_SETS), default=DEFAULT_MODE_SET, label="Modes",
+                              doc="Which sloshing modes the model has: the paper's five, or a larger set (more "
+                                  "coordinates, slower runs).")
+    truncation = param.Selector(objects=list(TRUNCATIONS), default=_DEFAULTS.truncation, label="Truncation",
                                 doc="'nm': the paper's Narimanov–Moiseev ordering; 'full': all second-order terms.")
-    baffle_formula = param.Selector(objects=["paper", "handbook"], default="paper", label="Miles formula",
+    baffle_formula = param.Selector(objects=list(BAFFLE_FORMULAS), default=_DEFAULTS.baffle_formula,
+                                    label="Miles formula",
                                     doc="'paper': log decrement of Eq. 18; 'handbook': Miles' damping-ratio form.")
 
     # run settings
     t_end = param.Integer(600, bounds=(10, 20000), label="t_end", doc="End of a recompute run (nondimensional time).")
     dt = param.Selector(objects=list(STEP_SIZES), default=0.1, label="RK4 step dt", doc="Fixed integration step.")
-    init_X = param.Number(0.0, bounds=(-0.5, 0.5), label="X(0)", doc="Initial structure displacement (units of d).")
-    init_q1 = param.Number(0.0, bounds=(-0.5, 0.5), label="q1(0)", doc="Initial planar primary mode (units of d).")
-    init_q2 = param.Number(0.01, bounds=(-0.5, 0.5), label="q2(0)", doc="Initial nonplanar primary seed (units of d).")
-    init_q3 = param.Number(0.0, bounds=(-0.5, 0.5), label="q3(0)", doc="Initial axisymmetric mode (units of d).")
-    init_q4 = param.Number(0.0, bounds=(-0.5, 0.5), label="q4(0)", doc="Initial planar secondary mode (units of d).")
-    init_q5 = param.Number(0.001, bounds=(-0.5, 0.5), label="q5(0)", doc="Initial nonplanar secondary seed (units of d).")
 
     # how the page runs
     mode = param.Selector(objects=["recompute", "run live"], default="recompute", label="Mode",
@@ -139,9 +247,17 @@ class AppState(param.Parameterized):
         """Return the validated :class:`~slosh_core.SystemParams` (raises ``ValueError`` with a readable message)."""
         return system_params_from(self.values())
 
+    def dof_names(self) -> tuple[str, ...]:
+        """Return the coordinates of the chosen mode set's model (:func:`dof_names_of`)."""
+        return dof_names_of(self.mode_set)
+
+    def nonplanar(self) -> tuple[str, ...]:
+        """Return the coordinates of the chosen mode set's nonplanar (sin) modes."""
+        return nonplanar_coordinates(self.dof_names(), MODE_SETS[self.mode_set])
+
     def initial(self) -> dict[str, float]:
         """Return the initial conditions as ``{coordinate: value}`` (velocities zero)."""
-        return {name: float(getattr(self, f"init_{name}")) for name in DOF_NAMES}
+        return {name: float(getattr(self, f"init_{name}")) for name in self.dof_names()}
 
     def run_request(self) -> RunRequest:
         """Return the :class:`RunRequest` of the current choices (raises ``ValueError`` if they are invalid)."""
@@ -161,8 +277,8 @@ class AppState(param.Parameterized):
         if self.preset != CUSTOM:
             self.param.update(**preset_values(self.preset))
 
-    @param.depends(*PRESET_FIELDS, watch=True)
+    @param.depends(*PRESET_FIELDS, "mode_set", watch=True)
     def _follow_preset(self) -> None:
-        match = matching_preset(self.values())
+        match = matching_preset(self.values(), self.mode_set)
         if match != self.preset:
             self.preset = match

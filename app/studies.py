@@ -40,7 +40,7 @@ from .analyses import (
     describe_change,
 )
 from .curves import (
-    COORDINATES,
+    Series,
     boundary_columns,
     branch_columns,
     empty_boundary_columns,
@@ -59,6 +59,7 @@ from .curves import (
     swirl_columns,
 )
 from .jobs import BackgroundJob
+from .labels import LABELS
 from .runner import Dispatch, loop_dispatcher
 from .state import SYSTEM_FIELDS, AppState
 
@@ -69,7 +70,9 @@ CASE_COLORS = ("#1f4e79", "#d95f0e", "#1b9e77", "#7570b3", "#e7298a")
 """Colour of each compared case, the current system first: a comparison has at most five cases (the current
 system and Fig. 11's four)."""
 
-LABELS = {"X": "X", "eta": "η(a,0)", **{f"q{i}": f"q{i}" for i in range(1, 6)}}
+FIRST_SHOWN = 3
+"""Amplitudes plotted when a page opens: the structure's and the first two modes' (the paper's planar and
+nonplanar primary)."""
 
 
 def snap(value: float, step: float, bounds: tuple[float, float]) -> float:
@@ -110,20 +113,43 @@ def job_line(job: BackgroundJob, what: str, finished: Callable[[], str]) -> str:
     return f"{what}: not computed yet."
 
 
+def current_series(state: AppState) -> Series:
+    """Return the quantities the analyses of ``state``'s mode set give (its coordinates, η, nonplanar radii)."""
+    return Series.of(state.dof_names(), state.nonplanar())
+
+
 class _Study(param.Parameterized):
-    """What both studies share: the state, the settings, and how a job follows the current request."""
+    """What both studies share: the state, the settings, and how a job follows the current request.
+
+    ``series`` follows the state's mode set. When it changes, the study's sources first take the columns of the
+    old and the new series (the shown result's values where it has them, NaN elsewhere), so that neither the
+    figures the views replace nor those they build for the new series (watching ``series`` too) lack a column;
+    the next result brings the new series' columns only.
+    """
 
     message = param.String("", doc="Why the current choices cannot be analysed, or why an analysis failed ('' if none).")
     stale = param.String("", doc="Why the shown results are not those of the current choices ('' if they are).")
     busy = param.Boolean(False, doc="True while one of the study's jobs is queued or running.")
+    series = param.ClassSelector(class_=Series, doc="The columns the plots draw: the current mode set's quantities.")
 
     def __init__(self, state: AppState, settings: AnalysisSettings, dispatch: Dispatch | None = None, **params):
-        super().__init__(**params)
+        super().__init__(series=current_series(state), **params)
         self.state = state
         self.settings = settings
         self._dispatch = dispatch or loop_dispatcher()
         self._closed = False
         self._change_due = False
+        state.param.watch(self._follow_mode_set, "mode_set")
+
+    def _follow_mode_set(self, *_events) -> None:
+        series = current_series(self.state)
+        if series != self.series:
+            self._render(self.series.merged(series))
+            self.series = series
+
+    def _render(self, series: Series) -> None:
+        """Fill the study's sources with the shown results, in the columns of ``series``."""
+        raise NotImplementedError
 
     def _changed(self, *_events) -> None:
         """React once to all the changes of one user action (a preset sets a dozen fields, then the settings):
@@ -171,8 +197,8 @@ class ResponseStudy(_Study):
                              doc="Overlay sweeps of variants of the current system (paper Fig. 11).")
     overlay = param.Boolean(True, label="Stability overlay",
                             doc="Draw the planar and swirling periodic responses and their special points.")
-    shown = param.ListSelector(default=["X", "q1", "q2"], objects=list(COORDINATES), label="Amplitudes",
-                               doc="Which amplitudes have a plot.")
+    shown = param.ListSelector(default=[], objects=[], label="Amplitudes",
+                               doc="Which amplitudes have a plot (of the series' amplitudes).")
     active = param.Boolean(False, doc="Whether the Response tab is open; nothing is swept before.")
     status = param.String("", doc="What the curves show and how they were obtained.")
     readout = param.String("", doc="The sweep's values at the frequency nearest the current ν_x.")
@@ -182,11 +208,14 @@ class ResponseStudy(_Study):
         super().__init__(state, settings, dispatch, **params)
         self.stability = stability
         self.job = BackgroundJob(executor, self._dispatch)
-        self.lines_source = ColumnDataSource(empty_line_columns())
+        self.lines_source = ColumnDataSource(empty_line_columns(self.series))
         """One row per case: the arrays of its up and down sweeps (drawn with ``multi_line``)."""
-        self.points_source = ColumnDataSource(empty_sweep_point_columns())
+        self.points_source = ColumnDataSource(empty_sweep_point_columns(self.series))
         """One row per case and frequency (drawn as markers, with the hover readout)."""
         self._problem = ""
+        self.param.shown.objects = list(self.series.amplitudes)
+        self.shown = list(self.series.amplitudes[:FIRST_SHOWN])
+        self.param.watch(self._offer_amplitudes, "series")
         state.param.watch(self._changed, list(ANALYSIS_FIELDS))
         settings.param.watch(self._changed, [*SWEEP_FIELDS, "auto"])
         self.param.watch(self._changed, ["compare", "active"])
@@ -238,17 +267,25 @@ class ResponseStudy(_Study):
     def _want_stability(self, *_events) -> None:
         self.stability.for_response = self.active and self.overlay
 
+    def _offer_amplitudes(self, *_events) -> None:
+        amplitudes = list(self.series.amplitudes)
+        self.param.shown.objects = amplitudes
+        self.shown = [name for name in self.shown if name in amplitudes]
+
     def _show(self, *_events) -> None:
+        self._render(self.series)
+        self._update_readout()
+
+    def _render(self, series: Series) -> None:
         outcome: SweepOutcome | None = self.job.result
         if outcome is None:
-            self.lines_source.data = empty_line_columns()
-            self.points_source.data = empty_sweep_point_columns()
+            self.lines_source.data = empty_line_columns(series)
+            self.points_source.data = empty_sweep_point_columns(series)
         else:
             labels = [case.label for case in outcome.request.cases]
             colors = list(CASE_COLORS[:len(labels)])
-            self.lines_source.data = sweep_lines(list(outcome.results), labels, colors)
-            self.points_source.data = sweep_points(list(outcome.results), labels, colors)
-        self._update_readout()
+            self.lines_source.data = sweep_lines(list(outcome.results), labels, colors, series)
+            self.points_source.data = sweep_points(list(outcome.results), labels, colors, series)
 
     def _update_readout(self, *_events) -> None:
         outcome: SweepOutcome | None = self.job.result
@@ -261,7 +298,8 @@ class ResponseStudy(_Study):
         for d, arrow in (("up", "up ↑"), ("down", "down ↓")):
             r = results[d]
             k = nearest_row(r.nu_x, self.state.nu_x)
-            values = ", ".join(f"{LABELS[c]} {_amplitude(r.amplitude[c][k])}" for c in self.shown)
+            values = ", ".join(f"{LABELS[c]} {_amplitude(r.amplitude[c][k]) if c in r.amplitude else '—'}"
+                               for c in self.shown)
             parts.append(f"{arrow}: {values} ({motion(r, k)})")
         nu = results["up"].nu_x[nearest_row(results["up"].nu_x, self.state.nu_x)]
         self.readout = f"{here}. Sweep at ν_x = {nu:.4g}, {outcome.request.cases[0].label}: " + "; ".join(parts) + "."
@@ -315,10 +353,10 @@ class StabilityStudy(_Study):
         self.diagram = BackgroundJob(executor, self._dispatch)
         self.set = BackgroundJob(executor, self._dispatch)
         self.track = BackgroundJob(executor, self._dispatch)
-        self.branch_source = ColumnDataSource(empty_branch_columns())
-        self.swirl_source = ColumnDataSource(empty_swirl_columns())
-        self.points_source = ColumnDataSource(empty_point_columns())
-        self.track_source = ColumnDataSource(empty_sweep_point_columns())
+        self.branch_source = ColumnDataSource(empty_branch_columns(self.series))
+        self.swirl_source = ColumnDataSource(empty_swirl_columns(self.series))
+        self.points_source = ColumnDataSource(empty_point_columns(self.series))
+        self.track_source = ColumnDataSource(empty_sweep_point_columns(self.series))
         self.region_source = ColumnDataSource(empty_region_columns())
         self.boundary_source = ColumnDataSource(empty_boundary_columns())
         self.minimum_source = ColumnDataSource({"nu": [], "E": []})
@@ -398,16 +436,23 @@ class StabilityStudy(_Study):
 
     # results → plot data ------------------------------------------------------------------------------
     def _show_diagram(self, *_events) -> None:
+        self._render_diagram(self.series)
+        self._summarize()
+
+    def _render(self, series: Series) -> None:
+        self._render_diagram(series)
+        self._render_track(series)
+
+    def _render_diagram(self, series: Series) -> None:
         outcome: StabilityOutcome | None = self.diagram.result
         if outcome is None:
-            self.branch_source.data = empty_branch_columns()
-            self.swirl_source.data = empty_swirl_columns()
-            self.points_source.data = empty_point_columns()
+            self.branch_source.data = empty_branch_columns(series)
+            self.swirl_source.data = empty_swirl_columns(series)
+            self.points_source.data = empty_point_columns(series)
         else:
-            self.branch_source.data = branch_columns(outcome.value)
-            self.swirl_source.data = swirl_columns(outcome.value)
-            self.points_source.data = point_columns(outcome.value)
-        self._summarize()
+            self.branch_source.data = branch_columns(outcome.value, series)
+            self.swirl_source.data = swirl_columns(outcome.value, series)
+            self.points_source.data = point_columns(outcome.value, series)
 
     def _show_set(self, *_events) -> None:
         outcome: StabilityOutcome | None = self.set.result
@@ -426,10 +471,13 @@ class StabilityStudy(_Study):
         self._summarize()
 
     def _show_track(self, *_events) -> None:
+        self._render_track(self.series)
+
+    def _render_track(self, series: Series) -> None:
         outcome: SweepOutcome | None = self.track.result
         results: SweepResults | None = outcome.results[0] if outcome is not None else None
-        self.track_source.data = (empty_sweep_point_columns() if results is None
-                                  else sweep_points([results], ["sweep"], [CASE_COLORS[0]]))
+        self.track_source.data = (empty_sweep_point_columns(series) if results is None
+                                  else sweep_points([results], ["sweep"], [CASE_COLORS[0]], series))
 
     # words ----------------------------------------------------------------------------------------------
     def _summarize(self) -> None:
@@ -453,7 +501,7 @@ class StabilityStudy(_Study):
                 if not d.nu_from <= nu_x <= d.nu_to:
                     where = "outside the analysed ν_x range."
                 elif any(lo < nu_x < hi for lo, hi in d.unstable_intervals):
-                    where = "**inside** an unstable interval: expect swirling (q2, q5 grow)."
+                    where = f"**inside** an unstable interval: expect swirling ({', '.join(self.series.radial)} grow)."
                 else:
                     where = "where the planar response is stable to swirling."
                 lines.append(f"The current ν_x = {nu_x:.4f} lies {where}")

@@ -19,16 +19,20 @@ from app.main import build_page
 from app.request import RunRequest
 from app.runner import LatestTask, run_inline
 from app.session import AppSession, live_rows
-from app.state import DOF_NAMES
+from app.state import DEFAULT_MODE_SET, dof_names_of
 from app.testing import ImmediateExecutor, ManualClock, ManualExecutor
 from app.views.controls import controls
-from app.views.history import HISTORY_COLUMNS, time_histories
-from app.views.phase import PHASE_PAIRS, phase_portraits
+from app.views.history import history_columns, time_histories
+from app.views.phase import phase_pairs, phase_portraits
 from app.views.simulation import simulation_view
 from slosh_core import MODEL_VERSION, linear_frequencies, simulate
 from slosh_core.coefficients import coefficients
 
 SHORT = {"t_end": 50, "dt": 0.1}
+DOF_NAMES = dof_names_of(DEFAULT_MODE_SET)
+HISTORY_COLUMNS = history_columns(DOF_NAMES)
+PHASE_PAIRS = phase_pairs(("q2", "q5"))
+"""A page opens with the paper's model: its coordinates, and the portraits of its nonplanar modes."""
 
 
 pytestmark = pytest.mark.usefixtures("panel_state")
@@ -88,7 +92,7 @@ def test_the_plots_draw_the_session_data(session):
     histories = time_histories(session.source)
     drawn = [(r.data_source, r.glyph.x, r.glyph.y) for fig, *_ in histories.children for r in fig.renderers]
     assert drawn == [(session.source, "t", name) for name in HISTORY_COLUMNS]
-    phases = phase_portraits(session.source)
+    phases = phase_portraits(session.source, session.portraits)
     drawn = [(r.data_source, r.glyph.x, r.glyph.y) for fig, *_ in phases.children for r in fig.renderers]
     assert drawn == [(session.source, q, v) for q, v in PHASE_PAIRS]
     ranges = {id(fig.x_range) for fig, *_ in histories.children}

@@ -8,12 +8,14 @@ from panel.theme import Bootstrap
 
 from app.runner import run_inline
 from app.session import AppSession
-from app.state import INITIAL_FIELDS, ZETA_FIELDS
+from app.state import DEFAULT_MODE_SET, dof_names_of, initial_fields, zeta_fields
 from app.testing import ImmediateExecutor, ManualClock
 from app.views.controls import advanced, controls
-from app.views.history import HISTORY_COLUMNS, time_histories
+from app.views.history import history_columns, time_histories
 from app.views.phase import phase_portraits
 
+ZETA_FIELDS, INITIAL_FIELDS = zeta_fields(DEFAULT_MODE_SET), initial_fields(DEFAULT_MODE_SET)
+HISTORY_COLUMNS = history_columns(dof_names_of(DEFAULT_MODE_SET))
 ADVANCED_INPUTS = {"d", "h", "mu", "nu1", "B0", *ZETA_FIELDS, *INITIAL_FIELDS, "t_end"}
 ADVANCED_SELECTS = {"dt", "truncation", "baffle_formula"}
 
@@ -81,7 +83,7 @@ def test_the_history_figures_share_their_axis_models_and_keep_their_axes(session
 
 
 def test_each_page_gets_its_own_axis_models(session):
-    first, second = phase_portraits(session.source), phase_portraits(session.source)
+    first, second = phase_portraits(session.source, session.portraits), phase_portraits(session.source, session.portraits)
     one = {id(a.ticker) for fig, *_ in first.children for a in fig.select(LinearAxis)}
     other = {id(a.ticker) for fig, *_ in second.children for a in fig.select(LinearAxis)}
     assert len(one) == len(other) == 1 and one != other  # Bokeh models cannot be shared between documents

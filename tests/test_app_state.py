@@ -7,9 +7,9 @@ import pytest
 
 from app.examples import EXAMPLES, apply_example
 from app.request import MAX_SAMPLES
+from app.state import ALL_INITIAL_FIELDS as INITIAL_FIELDS
 from app.state import (
     CUSTOM,
-    INITIAL_FIELDS,
     INPUT_FIELDS,
     PRESET_FIELDS,
     AppState,

@@ -12,9 +12,9 @@ from bokeh.events import Tap
 from bokeh.models import Grid, HoverTool, Legend, LinearAxis
 
 from app.examples import EXAMPLES
+from app.labels import LABELS as AMPLITUDE_LABELS
 from app.runner import run_inline
 from app.session import AppSession
-from app.studies import LABELS as AMPLITUDE_LABELS
 from app.testing import ManualClock, ManualExecutor, reset_panel_state
 from app.views.bifurcation import bifurcation_view
 from app.views.model import EQUATIONS, model_view

@@ -2,7 +2,8 @@
 bifurcation set in the (ν_x, E_ex) plane (paper Fig. 10) with the current point.
 
 The three plots share the ν_x axis. Clicking the multiplier or track plot sets ν_x; clicking the
-(ν_x, E_ex) plane sets both, which recomputes the multipliers and the track at the new E_ex.
+(ν_x, E_ex) plane sets both, which recomputes the multipliers and the track at the new E_ex. The multiplier
+and track plots name and draw the current mode set's coordinates: another mode set builds them again.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from bokeh.models import HoverTool, Line, Quad, Range1d, Scatter, Segment, Span,
 from bokeh.plotting import figure
 
 from ..analyses import SET_FIELDS, SWEEP_FIELDS
+from ..curves import radius_column
 from ..session import AppSession
 from .analysis import (
     NU_COLOR,
@@ -28,7 +30,7 @@ from .analysis import (
     setting_input,
     special_points,
 )
-from .plotting import COLORS, AxisStyle, add_glyph
+from .plotting import AxisStyle, add_glyph, color
 
 PLANAR_COLOR, NONPLANAR_COLOR, SWIRL_COLOR = "#1f4e79", "#d95f0e", "#7b3294"
 REGION_COLOR, BOUNDARY_COLOR = "#fdb863", "#b35806"
@@ -48,32 +50,34 @@ def multiplier_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
     fig.add_tools(HoverTool(renderers=[planar, nonplanar], tooltips=[
         ("ν_x", "@nu{0.0000}"), ("planar block", "@mu_planar{0.0000}"), ("nonplanar block", "@mu_nonplanar{0.0000}")]))
     fig.add_tools(points_hover(points))
-    add_legend(fig, [("planar orbit: in-plane block (X, q1, q3, q4)", [planar]),
-                  ("planar orbit: nonplanar block (q2, q5)", [nonplanar]), ("swirl orbit", [swirl]),
-                  ("special points", [points])], click_policy="hide")
+    series = s.series
+    add_legend(fig, [(f"planar orbit: in-plane block ({', '.join(series.in_plane)})", [planar]),
+                  (f"planar orbit: nonplanar block ({', '.join(series.radial)})", [nonplanar]),
+                  ("swirl orbit", [swirl]), ("special points", [points])], click_policy="hide")
     return fig
 
 
 def track_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
-    """Return the bifurcation track: r2 and r5 of the swirl branches (lines) and of the sweep (markers)."""
+    """Return the bifurcation track: the mean polar radii of the nonplanar coordinates (r2 and r5 for the paper's
+    q2, q5) along the swirl branches (lines) and from the sweep (markers)."""
     s = session.stability
     fig = frequency_figure(x_range, "mean polar radius (d)", style, height=250)
     items = []
-    for name in ("r2", "r5"):
-        color = COLORS["q2" if name == "r2" else "q5"]
-        stable = add_glyph(fig, s.swirl_source, Line(x="nu", y=f"{name}_stable", line_color=color, line_width=2))
-        unstable = add_glyph(fig, s.swirl_source, Line(x="nu", y=f"{name}_unstable", line_color=color,
+    for coordinate in s.series.radial:
+        name, line_color = radius_column(coordinate), color(coordinate)
+        stable = add_glyph(fig, s.swirl_source, Line(x="nu", y=f"{name}_stable", line_color=line_color, line_width=2))
+        unstable = add_glyph(fig, s.swirl_source, Line(x="nu", y=f"{name}_unstable", line_color=line_color,
                                                        line_width=1.5, line_dash="dotted"))
         up = add_glyph(fig, s.track_source, Scatter(x="nu", y=f"{name}_up", marker="circle", size=5,
-                                                    line_color=color, fill_color=None))
+                                                    line_color=line_color, fill_color=None))
         down = add_glyph(fig, s.track_source, Scatter(x="nu", y=f"{name}_down", marker="inverted_triangle", size=6,
-                                                      line_color=color, fill_color=None))
+                                                      line_color=line_color, fill_color=None))
         items += [(f"{name}: periodic swirl (dotted: unstable)", [stable, unstable]),
                   (f"{name}: sweep up ○ / down ▽", [up, down])]
         fig.add_tools(HoverTool(renderers=[up, down], tooltips=[
             ("ν_x", "@nu{0.0000}"), (f"{name} up", f"@{name}_up{{0.00000}} (@motion_up)"),
             (f"{name} down", f"@{name}_down{{0.00000}} (@motion_down)")]))
-    points = add_glyph(fig, s.points_source, special_points("r2"))
+    points = add_glyph(fig, s.points_source, special_points(s.series.radius_columns[0]))
     fig.add_tools(points_hover(points))
     add_legend(fig, [*items, ("special points", [points])], location="top_left", click_policy="hide")
     return fig
@@ -113,14 +117,27 @@ def set_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
     return fig
 
 
+def branch_figures(session: AppSession, x_range, style: AxisStyle) -> tuple[figure, figure]:
+    """Return the multiplier and track figures of the current mode set, marking and taking ν_x."""
+    figures = multiplier_figure(session, x_range, style), track_figure(session, x_range, style)
+    mark_frequency(session.state, figures)
+    for fig in figures:
+        pick_on_tap(session.state, fig)
+    return figures
+
+
 def bifurcation_view(session: AppSession) -> pn.Column:
     """Return the Bifurcation tab (see the module docstring)."""
     state, s, settings = session.state, session.stability, session.analysis
     x_range, style = frequency_range(settings), frequency_style()
-    multipliers, track, plane = (make(session, x_range, style) for make in (multiplier_figure, track_figure, set_figure))
-    mark_frequency(state, [multipliers, track])
-    pick_on_tap(state, multipliers)
-    pick_on_tap(state, track)
+    multipliers, track = (pn.pane.Bokeh(fig, sizing_mode="stretch_width")
+                          for fig in branch_figures(session, x_range, style))
+
+    def rebuild(*_events):
+        multipliers.object, track.object = branch_figures(session, x_range, style)
+
+    s.param.watch(rebuild, "series")
+    plane = set_figure(session, x_range, style)
     pick_on_tap(state, plane, with_amplitude=True)
     run, stop = run_buttons(s.compute, s.cancel, s.param.busy)
     inputs = pn.Row(*(setting_input(settings, n) for n in (*SWEEP_FIELDS[:2], *SET_FIELDS)),
@@ -149,10 +166,10 @@ def bifurcation_view(session: AppSession) -> pn.Column:
         notes,
         caption("**Floquet multipliers** of the planar periodic response: it is stable while both blocks stay "
                 "below 1; the nonplanar block crossing 1 is the synchronous Hopf (pitchfork) point."),
-        pn.pane.Bokeh(multipliers, sizing_mode="stretch_width"),
-        caption("**Bifurcation track** (Fig. 9): mean polar radii r2, r5 of the swirling motion against ν_x, "
-                "from continuation (lines) and from the up/down sweep (markers)."),
-        pn.pane.Bokeh(track, sizing_mode="stretch_width"),
+        multipliers,
+        caption("**Bifurcation track** (Fig. 9): mean polar radii of the nonplanar modes (r2, r5 of the paper's q2, q5) "
+                "in the swirling motion against ν_x, from continuation (lines) and from the up/down sweep (markers)."),
+        track,
         caption("**Bifurcation set** (Fig. 10): where the planar response is unstable and the liquid swirls, "
                 "for E_ex from the range above; the star is the current (ν_x, E_ex)."),
         pn.pane.Bokeh(plane, sizing_mode="stretch_width"),

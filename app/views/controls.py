@@ -2,7 +2,8 @@
 
 Sliders are linked through ``value_throttled``: the state changes when a slider is released, so dragging
 never queues stale work. The baffle sliders' ranges follow the tank (``w < a = d/2``, ``D ≤ h``). The
-Advanced card is filled when first opened.
+Advanced card is filled when first opened; its modal damping ratios (one per mode, planar and nonplanar
+modes apart) and initial conditions (one per coordinate) follow the chosen mode set.
 """
 
 from __future__ import annotations
@@ -11,11 +12,24 @@ from collections.abc import Callable
 
 import panel as pn
 
-from ..state import INITIAL_FIELDS, ZETA_FIELDS, AppState
+from slosh_core.params import MODE_SETS
+
+from ..labels import is_planar
+from ..state import (
+    ALL_INITIAL_FIELDS,
+    ALL_ZETA_FIELDS,
+    AppState,
+    initial_fields,
+    mode_coordinates,
+    mode_set_label,
+    zeta_fields,
+)
 
 SLIDER_STEPS = {"nu_x": 0.0025, "E_ex": 0.0005, "baffle_w": 0.05, "baffle_D": 0.05, "zeta_x": 0.002}
-INPUT_STEPS = {"mu": 0.01, "nu1": 0.001, "B0": 1.0, "h": 0.05, "d": 0.05, **dict.fromkeys(ZETA_FIELDS, 0.0005),
-               **dict.fromkeys(INITIAL_FIELDS, 0.001)}
+INPUT_STEPS = {"mu": 0.01, "nu1": 0.001, "B0": 1.0, "h": 0.05, "d": 0.05, **dict.fromkeys(ALL_ZETA_FIELDS, 0.0005),
+               **dict.fromkeys(ALL_INITIAL_FIELDS, 0.001)}
+MODE_GROUPS = ((True, "*Planar modes* (cos mθ: in the excitation's plane)"),
+               (False, "*Nonplanar modes* (sin mθ: swirling)"))
 
 
 def slider(state: AppState, name: str, **kw) -> pn.widgets.FloatSlider:
@@ -52,28 +66,58 @@ def deferred_card(build: Callable[[], list], **card_options) -> pn.Card:
 
     def fill(*_events):
         if not card.collapsed and not card.objects:
-            with pn.config.set(design=None):
-                contents = build()
-            card.objects = contents
+            card.objects = undesigned(build)
 
     card.param.watch(fill, "collapsed")
     return card
 
 
+def undesigned(build: Callable[[], list]) -> list:
+    """Return ``build()``'s widgets made without a design of their own (see :func:`deferred_card`)."""
+    with pn.config.set(design=None):
+        return build()
+
+
+def damping_inputs(state: AppState) -> list:
+    """Return an input per mode of the chosen mode set, the planar and the nonplanar modes apart."""
+    modes = mode_coordinates(state.dof_names(), MODE_SETS[state.mode_set])
+    by_field = dict(zip(zeta_fields(state.mode_set), modes.values()))
+    out = []
+    for planar, title in MODE_GROUPS:
+        fields = [f for f, mode in by_field.items() if is_planar(mode) == planar]
+        if fields:
+            out += [pn.pane.Markdown(title, margin=(0, 5)), pn.GridBox(*(number_input(state, f) for f in fields), ncols=2)]
+    return out
+
+
+def initial_inputs(state: AppState) -> list:
+    """Return an input per coordinate of the chosen mode set."""
+    return [pn.GridBox(*(number_input(state, f) for f in initial_fields(state.mode_set)), ncols=2)]
+
+
+def following_mode_set(state: AppState, build: Callable[[AppState], list]) -> pn.Column:
+    """Return a column of ``build(state)``, built again when the mode set changes."""
+    column = pn.Column(*build(state), margin=0, sizing_mode="stretch_width")
+    state.param.watch(lambda _event: setattr(column, "objects", undesigned(lambda: build(state))), "mode_set")
+    return column
+
+
 def advanced_inputs(state: AppState) -> list:
     """Return the contents of the Advanced card: tank, liquid, model, modal damping, run, initial conditions."""
     grid = pn.GridBox(*(number_input(state, f) for f in ("d", "h", "mu", "nu1", "B0")), ncols=2)
-    zetas = pn.GridBox(*(number_input(state, f) for f in ZETA_FIELDS), ncols=2)
-    initial = pn.GridBox(*(number_input(state, f) for f in INITIAL_FIELDS), ncols=2)
+    mode_set = pn.widgets.RadioButtonGroup.from_param(state.param.mode_set, options={
+        mode_set_label(name): name for name in MODE_SETS}, color="primary", variant="outline",
+        sizing_mode="stretch_width")
     run = pn.Row(pn.widgets.IntInput.from_param(state.param.t_end, step=50, width=110),
                  pn.widgets.Select.from_param(state.param.dt, width=110))
     return [
         pn.pane.Markdown("**Tank and liquid** (cm; μ, ν1, B0 nondimensional)", margin=(0, 5)), grid,
-        pn.pane.Markdown("**Modal damping ratios**", margin=(0, 5)), zetas,
+        pn.pane.Markdown("**Model**: sloshing modes, truncation, baffle formula", margin=(0, 5)), mode_set,
         pn.Row(pn.widgets.Select.from_param(state.param.truncation, width=110),
                pn.widgets.Select.from_param(state.param.baffle_formula, width=110)),
+        pn.pane.Markdown("**Modal damping ratios**", margin=(0, 5)), following_mode_set(state, damping_inputs),
         pn.pane.Markdown("**Run** (recompute mode) and **initial conditions** (units of d)", margin=(0, 5)),
-        run, initial,
+        run, following_mode_set(state, initial_inputs),
     ]
 
 

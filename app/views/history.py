@@ -1,28 +1,42 @@
-"""Time histories of X, q1 … q5 and the wave height η(a, 0), one under another with a linked time axis."""
+"""Time histories of the model's coordinates (X, q1 …) and the wave height η(a, 0), one under another with a
+linked time axis (the paper's Fig. 2 a–g for its five modes)."""
 
 from __future__ import annotations
 
 from bokeh.layouts import gridplot
 from bokeh.models import ColumnDataSource, DataRange1d, GridPlot
 
-from .plotting import COLORS, AxisStyle, line_figure
+from ..data import coordinates_of
+from .plotting import AxisStyle, color, line_figure
 
-HISTORY_COLUMNS = ("X", "q1", "q2", "q3", "q4", "q5", "eta")
-"""The paper's Fig. 2 a–g, in its order."""
-
-PANEL_HEIGHT = 115
+HISTORIES_HEIGHT = 805
+"""Pixels of all histories' frames together: the paper's seven panels get 115 each, more coordinates less."""
+MIN_PANEL_HEIGHT = 60
 AXIS_HEIGHT = 40
-"""Pixels of one history's frame, and of the time axis drawn under the last one only."""
+"""Pixels of the time axis, drawn under the last history only."""
+
+
+def history_columns(coordinates: tuple[str, ...]) -> tuple[str, ...]:
+    """Return the columns the histories of a model with ``coordinates`` draw, top to bottom."""
+    return (*coordinates, "eta")
+
+
+def panel_height(count: int) -> int:
+    """Return the frame height of each of ``count`` stacked histories."""
+    return max(MIN_PANEL_HEIGHT, round(HISTORIES_HEIGHT / count))
 
 
 def time_histories(source: ColumnDataSource) -> GridPlot:
-    """Return the stacked time histories of ``source``; they share one t range, so they pan and zoom together."""
+    """Return the stacked time histories of every coordinate in ``source`` and of η; they share one t range, so
+    they pan and zoom together."""
     t_range, style = DataRange1d(range_padding=0), AxisStyle()
+    columns = history_columns(coordinates_of(source.data))
+    height = panel_height(len(columns))
     figures = []
-    for name in HISTORY_COLUMNS:
-        last = name == HISTORY_COLUMNS[-1]
-        fig = line_figure(source, "t", name, COLORS[name], x_range=t_range, style=style,
-                          sizing_mode="stretch_width", height=PANEL_HEIGHT + (AXIS_HEIGHT if last else 0),
+    for name in columns:
+        last = name == columns[-1]
+        fig = line_figure(source, "t", name, color(name), x_range=t_range, style=style,
+                          sizing_mode="stretch_width", height=height + (AXIS_HEIGHT if last else 0),
                           x_label="t", x_axis=last)
         figures.append(fig)
     return gridplot([[f] for f in figures], sizing_mode="stretch_width", toolbar_location="above")

@@ -8,8 +8,9 @@ from ..examples import EXAMPLES, GuidedExample, apply_example
 from ..session import AppSession
 
 EQUATIONS = (
-    ("Coordinates and wave height (6 DOF, Y ≡ 0; lengths in d, time in √(M/k))",
-     r"$$P = (X,\,q_1,\dots,q_5),\qquad \eta(r,\theta,t) = \sum_{n=1}^{5} q_n(t)\,\psi_n(r,\theta)$$"),
+    ("Coordinates and wave height (N modes, those of the chosen mode set: 5 in the paper; Y ≡ 0; lengths in d, "
+     "time in √(M/k); the modes' shapes ψ_n in the frequency table below)",
+     r"$$P = (X,\,q_1,\dots,q_N),\qquad \eta(r,\theta,t) = \sum_{n=1}^{N} q_n(t)\,\psi_n(r,\theta)$$"),
     ("Lagrangian with a configuration-dependent mass matrix",
      r"$$L = \tfrac12\,\dot P^{\mathsf T}\,\mathbb M(P)\,\dot P - U(P),\qquad "
      r"\mathbb M(P) = \mathbb M^0 + \mathbb M^1_{j}P_j + \mathbb M^2_{jl}P_jP_l,\qquad "
@@ -29,8 +30,9 @@ PHYSICS = """
 ### Planar and swirling sloshing
 The tank is pushed along *x* only, and the structure couples to the liquid through the planar primary mode
 q1 (ψ1 = J1 cos θ) alone. So a **planar** motion, with the nonplanar modes q2 (J1 sin θ) and q5 (J2 sin 2θ)
-at rest, always exists. When it is unstable, q2 and q5 grow from any small disturbance and the free surface
-starts to travel around the wall: **swirling** (nonplanar) sloshing, although nothing pushes sideways.
+(in a larger mode set, every sin mode) at rest, always exists. When it is unstable, q2 and q5 grow from any
+small disturbance and the free surface starts to travel around the wall: **swirling** (nonplanar) sloshing,
+although nothing pushes sideways.
 
 ### Synchronous Hopf bifurcation
 As ν_x passes a critical value the planar motion loses stability and the (q2, dq2/dt) portrait changes from a

@@ -1,18 +1,28 @@
-"""Phase portraits (q2, dq2/dt) and (q5, dq5/dt) of the nonplanar modes: a focus or a limit cycle."""
+"""Phase portraits (q, dq/dt) of chosen coordinates: for the nonplanar modes (the paper's q2 and q5), a focus
+while the planar response is stable, a limit cycle once the liquid swirls."""
 
 from __future__ import annotations
 
 from bokeh.layouts import gridplot
 from bokeh.models import ColumnDataSource, GridPlot
 
-from .plotting import COLORS, AxisStyle, line_figure
+from .plotting import AxisStyle, color, line_figure
 
-PHASE_PAIRS = (("q2", "dq2"), ("q5", "dq5"))
+PORTRAIT_WIDTH = 330
+PORTRAIT_HEIGHTS = (300, 220)
+"""Pixels of a portrait: the larger when there are at most two (the paper's pair), the smaller when more."""
 
 
-def phase_portraits(source: ColumnDataSource) -> GridPlot:
-    """Return the nonplanar modes' phase portraits of ``source``, one above the other."""
+def phase_pairs(coordinates) -> tuple[tuple[str, str], ...]:
+    """Return the ``(coordinate, velocity)`` columns of the portraits of ``coordinates``."""
+    return tuple((name, f"d{name}") for name in coordinates)
+
+
+def phase_portraits(source: ColumnDataSource, coordinates) -> GridPlot:
+    """Return the phase portraits of ``coordinates`` drawn from ``source``, one above the other."""
     style = AxisStyle()
-    figures = [line_figure(source, q, v, COLORS[q], width=330, height=300, x_label=q, style=style)
-               for q, v in PHASE_PAIRS]
+    pairs = phase_pairs(coordinates)
+    height = PORTRAIT_HEIGHTS[0] if len(pairs) <= 2 else PORTRAIT_HEIGHTS[1]
+    figures = [line_figure(source, q, v, color(q), width=PORTRAIT_WIDTH, height=height, x_label=q, style=style)
+               for q, v in pairs]
     return gridplot([[f] for f in figures], toolbar_location="above")

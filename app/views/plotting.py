@@ -1,7 +1,7 @@
 """The dashboard's Bokeh figures, and the live view's line figures over the session's one history source.
 
 All plots of the live view draw columns of the same source, so a finished run is one data update and a
-live piece is one ``stream`` for all nine of them.
+live piece is one ``stream`` for all of them.
 
 Every page load builds its figures anew (Bokeh models cannot be shared between documents), and each
 Bokeh model costs server time twice, to build and to serialize, so a figure is assembled from as few
@@ -30,15 +30,22 @@ from bokeh.models import (
 )
 from bokeh.plotting import figure
 
-LABELS = {
-    "t": "t", "X": "X", "eta": "η(a,0)",
-    **{f"q{i}": f"q{i}" for i in range(1, 6)},
-    "dX": "dX/dt", **{f"dq{i}": f"dq{i}/dt" for i in range(1, 6)},
-}
-"""Axis labels of the history columns (values in units of d, time in sqrt(M/k))."""
+from ..labels import LABELS, STRUCTURE, is_coordinate
 
-COLORS = {"X": "#1f4e79", "eta": "#8c2d04", "q1": "#2c7fb8", "q2": "#d95f0e", "q3": "#41ab5d",
-          "q4": "#756bb1", "q5": "#e7298a"}
+STRUCTURE_COLORS = {"X": "#1f4e79", "eta": "#8c2d04"}
+MODE_COLORS = ("#2c7fb8", "#d95f0e", "#41ab5d", "#756bb1", "#e7298a", "#66a61e", "#e6ab02", "#a6761d", "#17becf",
+               "#9467bd", "#7f7f7f", "#bcbd22")
+"""Line colours of q1, q2 … (the paper's five first, as the dashboard always drew them; repeated beyond twelve)."""
+
+
+def color(name: str) -> str:
+    """Return the line colour of coordinate (or ``'eta'``) ``name``, the same in every plot."""
+    if name in STRUCTURE_COLORS:
+        return STRUCTURE_COLORS[name]
+    if not is_coordinate(name) or name in STRUCTURE:
+        raise KeyError(f"no colour for {name!r}: give 'X', 'eta' or a mode's coordinate 'q1', 'q2' …")
+    return MODE_COLORS[(int(name[1:]) - 1) % len(MODE_COLORS)]
+
 
 TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
 

@@ -14,9 +14,8 @@ from bokeh.models import HoverTool, Line, MultiLine, Scatter
 from bokeh.plotting import figure
 
 from ..analyses import COMPARISONS, SWEEP_FIELDS
-from ..curves import COORDINATES
+from ..labels import LABELS
 from ..session import AppSession
-from ..studies import LABELS
 from .analysis import (
     add_legend,
     frequency_figure,
@@ -45,7 +44,7 @@ KEY = ("Solid line, circles: up sweep; dashed, triangles: down sweep; filled mar
 def amplitude_figure(session: AppSession, name: str, x_range, style: AxisStyle) -> figure:
     """Return the figure of amplitude ``name`` against ν_x: every case's up and down sweep, the overlay."""
     study, stability = session.response, session.stability
-    fig = frequency_figure(x_range, f"max |{LABELS[name]}| (d)", style, height=220)
+    fig = frequency_figure(x_range, f"max |{LABELS[name]}| ({LABELS.unit(name)})", style, height=220)
     overlay = [add_glyph(fig, source, glyph)
                for source, color in ((stability.branch_source, STABLE_COLOR), (stability.swirl_source, SWIRL_COLOR))
                for glyph in overlay_lines(name, color)]
@@ -88,12 +87,17 @@ def settings_row(session: AppSession) -> pn.Row:
 
 
 def choices_row(session: AppSession) -> pn.Row:
-    """Return the one-click comparisons and which amplitudes are plotted."""
+    """Return the one-click comparisons and which amplitudes are plotted (those of the current mode set)."""
     study = session.response
     compare = pn.widgets.RadioButtonGroup.from_param(study.param.compare, options={v: k for k, v in COMPARISONS.items()},
                                                      color="primary", variant="outline")
-    shown = pn.widgets.CheckButtonGroup.from_param(study.param.shown, options={LABELS[c]: c for c in COORDINATES},
-                                                   color="primary", variant="outline")
+
+    def options() -> dict[str, str]:
+        return {LABELS[name]: name for name in study.series.amplitudes}
+
+    shown = pn.widgets.CheckButtonGroup.from_param(study.param.shown, options=options(), color="primary",
+                                                   variant="outline")
+    study.param.watch(lambda _event: setattr(shown, "options", options()), "series")
     return pn.Row(pn.pane.Markdown("**Compare**", margin=(12, 0, 0, 10)), compare,
                   pn.pane.Markdown("**Plot**", margin=(12, 0, 0, 20)), shown, sizing_mode="stretch_width")
 
@@ -109,7 +113,7 @@ def amplitude_plot(session: AppSession, name: str, x_range, style: AxisStyle) ->
 def response_view(session: AppSession) -> pn.Column:
     """Return the Response tab (see the module docstring). A plot is built, and put in the view at its
     amplitude's place, when its amplitude is first shown: every page would build and send a place holder
-    for the amplitudes most never look at."""
+    for the amplitudes most never look at. The plots of amplitudes another mode set lacks are dropped."""
     study = session.response
     x_range, style = frequency_range(session.analysis), frequency_style()
     run, stop = run_buttons(study.compute, study.cancel, study.param.busy)
@@ -125,13 +129,17 @@ def response_view(session: AppSession) -> pn.Column:
     plots: dict[str, pn.Column] = {}
 
     def show_amplitudes(*_events):
+        amplitudes = study.series.amplitudes
+        dropped = [name for name in plots if name not in amplitudes]
+        for name in dropped:
+            del plots[name]
         new = [name for name in study.shown if name not in plots]
         plots.update((name, amplitude_plot(session, name, x_range, style)) for name in new)
         for name, plot in plots.items():
             plot.visible = name in study.shown
-        if new:
-            view.objects = [*above, *(plots[name] for name in COORDINATES if name in plots), key]
+        if new or dropped:
+            view.objects = [*above, *(plots[name] for name in amplitudes if name in plots), key]
 
     show_amplitudes()
-    study.param.watch(show_amplitudes, "shown")
+    study.param.watch(show_amplitudes, ["shown", "series"])
     return view

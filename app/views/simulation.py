@@ -8,7 +8,7 @@ import panel as pn
 
 from ..session import AppSession
 from .history import time_histories
-from .phase import phase_portraits
+from .phase import PORTRAIT_WIDTH, phase_portraits
 
 
 def transport(session: AppSession) -> pn.Row:
@@ -41,16 +41,30 @@ def download(session: AppSession) -> pn.widgets.FileDownload:
                                    label="Download CSV", color="primary", width=150)
 
 
+def phase_column(session: AppSession) -> pn.Column:
+    """Return the choice of phase portraits and the portraits, redrawn when the choice or the coordinates change."""
+    choice = pn.widgets.MultiChoice.from_param(session.param.portraits, width=PORTRAIT_WIDTH, margin=(0, 10))
+    portraits = pn.pane.Bokeh()
+
+    def draw(*_events):
+        portraits.object = phase_portraits(session.source, session.portraits) if session.portraits else None
+
+    draw()
+    session.param.watch(draw, ["portraits", "coordinates"])
+    return pn.Column(pn.pane.Markdown("**Phase portraits** (q, dq/dt)", margin=(0, 10)), choice, portraits,
+                     width=PORTRAIT_WIDTH + 30)
+
+
 def simulation_view(session: AppSession) -> pn.Column:
-    """Return the live view: controls on top, time histories left, phase portraits right."""
+    """Return the live view: controls on top, time histories left, phase portraits right; the figures are built
+    again for the coordinates of a run of another mode set."""
     mode = pn.widgets.RadioButtonGroup.from_param(session.state.param.mode, color="primary",
                                                   variant="outline")
     histories = pn.pane.Bokeh(time_histories(session.source), sizing_mode="stretch_width", min_width=400)
-    phases = pn.Column(pn.pane.Markdown("**Nonplanar modes: phase portraits**", margin=(0, 10)),
-                       pn.pane.Bokeh(phase_portraits(session.source)), width=360)
+    session.param.watch(lambda _event: setattr(histories, "object", time_histories(session.source)), "coordinates")
     return pn.Column(
         pn.Row(mode, transport(session), pn.layout.HSpacer(), download(session), sizing_mode="stretch_width"),
         status(session),
-        pn.Row(histories, phases, sizing_mode="stretch_width"),
+        pn.Row(histories, phase_column(session), sizing_mode="stretch_width"),
         sizing_mode="stretch_width",
     )
