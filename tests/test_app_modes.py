@@ -88,7 +88,7 @@ def test_the_choices_come_from_slosh_cores_registries(session):
     assert state.param.baffle_formula.objects == list(BAFFLE_FORMULAS)
     card = advanced(state)
     card.collapsed = False
-    [choice] = card.select(pn.widgets.RadioButtonGroup)
+    [choice] = card.select(pn.widgets.RadioBoxGroup)
     assert choice.options == {"paper's 5 modes": "paper-5", "8 modes": "8", "12 modes": "12"}
     assert {mode_set_label(name) for name in MODE_SETS} >= {"paper's 5 modes", "8 modes", "12 modes"}
 
@@ -117,7 +117,7 @@ def test_presets_damp_the_extra_modes_like_their_last():
 def test_eight_modes_run_from_the_advanced_card(session):
     card = advanced(session.state)
     card.collapsed = False
-    [choice] = card.select(pn.widgets.RadioButtonGroup)
+    [choice] = card.select(pn.widgets.RadioBoxGroup)
     choice.value = "8"
     assert session.state.mode_set == "8" and session.message == ""
     params = eight_modes(preset("A"))

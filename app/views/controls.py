@@ -105,9 +105,8 @@ def following_mode_set(state: AppState, build: Callable[[AppState], list]) -> pn
 def advanced_inputs(state: AppState) -> list:
     """Return the contents of the Advanced card: tank, liquid, model, modal damping, run, initial conditions."""
     grid = pn.GridBox(*(number_input(state, f) for f in ("d", "h", "mu", "nu1", "B0")), ncols=2)
-    mode_set = pn.widgets.RadioButtonGroup.from_param(state.param.mode_set, options={
-        mode_set_label(name): name for name in MODE_SETS}, color="primary", variant="outline",
-        sizing_mode="stretch_width")
+    mode_set = pn.widgets.RadioBoxGroup.from_param(state.param.mode_set, options={
+        mode_set_label(name): name for name in MODE_SETS}, inline=False)  # buttons would not fit the sidebar
     run = pn.Row(pn.widgets.IntInput.from_param(state.param.t_end, step=50, width=110),
                  pn.widgets.Select.from_param(state.param.dt, width=110))
     return [
