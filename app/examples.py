@@ -9,10 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .state import ALL_INITIAL_FIELDS, DEFAULT_MODE_SET, AppState, seed_values
+from .coordinates import DEFAULT_MODE_SET
+from .state import ALL_INITIAL_FIELDS, AppState, seed_values
 
-SEEDS = {field: value for field, value in seed_values(DEFAULT_MODE_SET).items() if value}
-"""The paper's small nonplanar seeds (:data:`app.state.SEEDS`) as state fields."""
+SEED_FIELDS = {field: value for field, value in seed_values(DEFAULT_MODE_SET).items() if value}
+"""The paper's small nonplanar seeds (:data:`app.state.SEEDS`) as the state fields they set."""
 
 _REST = dict.fromkeys(ALL_INITIAL_FIELDS, 0.0)
 
@@ -34,16 +35,16 @@ def _system_a(nu_x: float, initial: dict) -> dict:
 
 def _system_b(nu_x: float, baffle: bool, zeta_x: float) -> dict:
     return {"nu_x": nu_x, "E_ex": 0.010, "baffle": baffle, "zeta_x": zeta_x, "mode_set": DEFAULT_MODE_SET,
-            "truncation": "nm", "dt": 0.5, "t_end": 2500, **_REST, **SEEDS}
+            "truncation": "nm", "dt": 0.5, "t_end": 2500, **_REST, **SEED_FIELDS}
 
 
 EXAMPLES: tuple[GuidedExample, ...] = (
     GuidedExample(
-        "Example 1: A, ν_x = 0.80", "A", _system_a(0.80, SEEDS),
+        "Example 1: A, ν_x = 0.80", "A", _system_a(0.80, SEED_FIELDS),
         "The nonplanar seeds q2 and q5 die out: the planar response is stable and the (q2, dq2/dt) portrait "
         "spirals into a focus at the origin."),
     GuidedExample(
-        "Example 2: A, ν_x = 0.90", "A", _system_a(0.90, SEEDS),
+        "Example 2: A, ν_x = 0.90", "A", _system_a(0.90, SEED_FIELDS),
         "The same seeds now grow, q2 and q5 together, and settle on a nonplanar (swirling) limit cycle: "
         "the synchronous Hopf bifurcation has happened between 0.80 and 0.90."),
     GuidedExample(

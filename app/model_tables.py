@@ -17,8 +17,8 @@ from slosh_core import SystemParams, build_model, linear_frequencies
 from slosh_core.baffle import miles_gain
 from slosh_core.coefficients import coefficients
 
+from .coordinates import mode_coordinates
 from .labels import mode_label
-from .state import mode_coordinates
 
 
 @dataclass(frozen=True)

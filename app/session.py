@@ -25,9 +25,9 @@ import param
 from bokeh.models import ColumnDataSource
 
 from slosh_core import MODEL_VERSION, SimulationResult
-from slosh_core.params import MODE_SETS
 
 from .analyses import AnalysisSettings
+from .coordinates import nonplanar_coordinates
 from .data import empty_columns, history_columns, history_csv
 from .jobs import analysis_executor
 from .live import Clock, LiveChunk, LiveRunner
@@ -41,7 +41,6 @@ from .state import (
     SYSTEM_FIELDS,
     AppState,
     modal_fields,
-    nonplanar_coordinates,
 )
 from .studies import ResponseStudy, StabilityStudy
 
@@ -106,7 +105,7 @@ class AppSession(param.Parameterized):
         self.model = LatestTask(executor, dispatch)
         self.live = LiveRunner(self.state, executor, dispatch, clock)
         self._default_portraits: list[str] = []
-        self._show_coordinates(self.state.dof_names(), MODE_SETS[self.state.mode_set])
+        self._show_coordinates(self.state.dof_names(), self.state.modes())
         self.source = ColumnDataSource(empty_columns(self.coordinates))
         self._started = False
         self._closed = False

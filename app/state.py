@@ -13,42 +13,14 @@ import math
 import param
 
 from slosh_core import PRESETS, SystemParams
-from slosh_core.params import BAFFLE_FORMULAS, DEFAULT_MODES, MODE_SETS, TRUNCATIONS, Mode
+from slosh_core.params import BAFFLE_FORMULAS, MODE_SETS, TRUNCATIONS, Mode
 
-from .labels import is_planar, mode_role
+from .coordinates import DEFAULT_MODE_SET, STRUCTURE_DOF, dof_names_of, mode_coordinates, nonplanar_coordinates
+from .labels import mode_role
 from .request import RunRequest
 
 CUSTOM = "custom"
 PRESET_NAMES = (*PRESETS, CUSTOM)
-
-DEFAULT_MODE_SET = next(name for name, modes in MODE_SETS.items() if modes == DEFAULT_MODES)
-"""The mode set a page starts with: the paper's modes, slosh_core's default."""
-
-STRUCTURE_DOF = ("X",)
-"""The structure's coordinates in the dashboard's models (Y ≡ 0: the 6-DOF variant and its larger mode sets)."""
-
-
-def mode_set_label(name: str) -> str:
-    """Return how the page names mode set ``name``: ``"paper's 5 modes"``, ``'8 modes'`` …"""
-    modes = MODE_SETS[name]
-    return f"paper's {len(modes)} modes" if modes == DEFAULT_MODES else f"{len(modes)} modes"
-
-
-def dof_names_of(mode_set: str) -> tuple[str, ...]:
-    """Return the coordinates of the model of ``mode_set`` as ``build_model`` names them: X, then q1 … one per
-    mode in the set's order (a test checks the two agree; building the model itself takes seconds for 12 modes)."""
-    return (*STRUCTURE_DOF, *(f"q{i}" for i in range(1, len(MODE_SETS[mode_set]) + 1)))
-
-
-def mode_coordinates(dof_names: tuple[str, ...], modes: tuple[Mode, ...]) -> dict[str, Mode]:
-    """Return ``{coordinate: mode}`` of a model's sloshing modes: its last ``len(modes)`` coordinates, in order."""
-    return dict(zip(dof_names[len(dof_names) - len(modes):], modes))
-
-
-def nonplanar_coordinates(dof_names: tuple[str, ...], modes: tuple[Mode, ...]) -> tuple[str, ...]:
-    """Return the coordinates of the nonplanar (sin) modes: those that swirling motion excites."""
-    return tuple(name for name, mode in mode_coordinates(dof_names, modes).items() if not is_planar(mode))
-
 
 def extended_zeta(zeta: tuple[float, ...], n: int) -> tuple[float, ...]:
     """Return ``n`` modal damping ratios: ``zeta``'s, the modes beyond them damped like its last (as the CLI's
@@ -251,9 +223,13 @@ class AppState(ModalInputs):
         """Return the coordinates of the chosen mode set's model (:func:`dof_names_of`)."""
         return dof_names_of(self.mode_set)
 
+    def modes(self) -> tuple[Mode, ...]:
+        """Return the chosen mode set's modes."""
+        return MODE_SETS[self.mode_set]
+
     def nonplanar(self) -> tuple[str, ...]:
         """Return the coordinates of the chosen mode set's nonplanar (sin) modes."""
-        return nonplanar_coordinates(self.dof_names(), MODE_SETS[self.mode_set])
+        return nonplanar_coordinates(self.dof_names(), self.modes())
 
     def initial(self) -> dict[str, float]:
         """Return the initial conditions as ``{coordinate: value}`` (velocities zero)."""

@@ -13,13 +13,13 @@ import panel as pn
 import pytest
 from panel.io.location import Location
 
+from app.coordinates import DEFAULT_MODE_SET, dof_names_of
 from app.data import column_names
 from app.live import TICK_MS
 from app.main import build_page
 from app.request import RunRequest
 from app.runner import LatestTask, run_inline
 from app.session import AppSession, live_rows
-from app.state import DEFAULT_MODE_SET, dof_names_of
 from app.testing import ImmediateExecutor, ManualClock, ManualExecutor
 from app.views.controls import controls
 from app.views.history import history_columns, time_histories

@@ -14,14 +14,16 @@ import panel as pn
 import pytest
 from bokeh.models import Scatter
 from panel.io.location import Location
+from panel.theme import Bootstrap
 
 from app.analyses import STABILITY_RESULTS
+from app.coordinates import DEFAULT_MODE_SET, dof_names_of, mode_set_label
 from app.data import column_names
 from app.jobs import LoopProgress
 from app.labels import LABELS, mode_role
 from app.runner import run_inline
 from app.session import AppSession
-from app.state import DEFAULT_MODE_SET, AppState, dof_names_of, mode_set_label
+from app.state import AppState
 from app.testing import ImmediateExecutor, ManualClock, ManualExecutor, reset_panel_state
 from app.views.bifurcation import bifurcation_view
 from app.views.controls import advanced
@@ -146,7 +148,8 @@ def test_the_inputs_follow_the_mode_set(session):
     q7.value = 0.005
     assert session.recompute.result.params.zeta[6] == 0.02
     np.testing.assert_array_equal(session.source.data["q7"][:1], [0.005])
-    session.state.mode_set = DEFAULT_MODE_SET
+    with pn.config.set(design=Bootstrap):  # what a served template sets for the session once the page is built
+        session.state.mode_set = DEFAULT_MODE_SET
     assert len(advanced_inputs(card, prefix="ζ")) == 5 and len(advanced_inputs(card, suffix="(0)")) == 6
     assert all(o.design is None for o in card.select() if o is not card)  # rebuilt as the card was first built
 

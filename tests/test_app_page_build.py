@@ -6,9 +6,10 @@ import pytest
 from bokeh.models import Grid, LinearAxis
 from panel.theme import Bootstrap
 
+from app.coordinates import DEFAULT_MODE_SET, dof_names_of
 from app.runner import run_inline
 from app.session import AppSession
-from app.state import DEFAULT_MODE_SET, dof_names_of, initial_fields, zeta_fields
+from app.state import initial_fields, zeta_fields
 from app.testing import ImmediateExecutor, ManualClock
 from app.views.controls import advanced, controls
 from app.views.history import history_columns, time_histories

@@ -14,16 +14,9 @@ import panel as pn
 
 from slosh_core.params import MODE_SETS
 
+from ..coordinates import mode_coordinates, mode_set_label
 from ..labels import is_planar
-from ..state import (
-    ALL_INITIAL_FIELDS,
-    ALL_ZETA_FIELDS,
-    AppState,
-    initial_fields,
-    mode_coordinates,
-    mode_set_label,
-    zeta_fields,
-)
+from ..state import ALL_INITIAL_FIELDS, ALL_ZETA_FIELDS, AppState, initial_fields, zeta_fields
 
 SLIDER_STEPS = {"nu_x": 0.0025, "E_ex": 0.0005, "baffle_w": 0.05, "baffle_D": 0.05, "zeta_x": 0.002}
 INPUT_STEPS = {"mu": 0.01, "nu1": 0.001, "B0": 1.0, "h": 0.05, "d": 0.05, **dict.fromkeys(ALL_ZETA_FIELDS, 0.0005),
@@ -80,7 +73,7 @@ def undesigned(build: Callable[[], list]) -> list:
 
 def damping_inputs(state: AppState) -> list:
     """Return an input per mode of the chosen mode set, the planar and the nonplanar modes apart."""
-    modes = mode_coordinates(state.dof_names(), MODE_SETS[state.mode_set])
+    modes = mode_coordinates(state.dof_names(), state.modes())
     by_field = dict(zip(zeta_fields(state.mode_set), modes.values()))
     out = []
     for planar, title in MODE_GROUPS:
