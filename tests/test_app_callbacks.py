@@ -22,7 +22,7 @@ from app.runner import LatestTask, run_inline
 from app.session import AppSession, live_rows
 from app.testing import ImmediateExecutor, ManualClock, ManualExecutor
 from app.views.controls import controls
-from app.views.history import history_columns, time_histories
+from app.views.history import plotted_columns, time_histories
 from app.views.phase import phase_pairs, phase_portraits
 from app.views.simulation import simulation_view
 from slosh_core import MODEL_VERSION, linear_frequencies, simulate
@@ -30,7 +30,7 @@ from slosh_core.coefficients import coefficients
 
 SHORT = {"t_end": 50, "dt": 0.1}
 DOF_NAMES = dof_names_of(DEFAULT_MODE_SET)
-HISTORY_COLUMNS = history_columns(DOF_NAMES)
+HISTORY_COLUMNS = plotted_columns(DOF_NAMES)
 PHASE_PAIRS = phase_pairs(("q2", "q5"))
 """A page opens with the paper's model: its coordinates, and the portraits of its nonplanar modes."""
 

@@ -12,11 +12,11 @@ from app.session import AppSession
 from app.state import initial_fields, zeta_fields
 from app.testing import ImmediateExecutor, ManualClock
 from app.views.controls import advanced, controls
-from app.views.history import history_columns, time_histories
+from app.views.history import plotted_columns, time_histories
 from app.views.phase import phase_portraits
 
 ZETA_FIELDS, INITIAL_FIELDS = zeta_fields(DEFAULT_MODE_SET), initial_fields(DEFAULT_MODE_SET)
-HISTORY_COLUMNS = history_columns(dof_names_of(DEFAULT_MODE_SET))
+HISTORY_COLUMNS = plotted_columns(dof_names_of(DEFAULT_MODE_SET))
 ADVANCED_INPUTS = {"d", "h", "mu", "nu1", "B0", *ZETA_FIELDS, *INITIAL_FIELDS, "t_end"}
 ADVANCED_SELECTS = {"dt", "truncation", "baffle_formula"}
 

@@ -16,7 +16,7 @@ AXIS_HEIGHT = 40
 """Pixels of the time axis, drawn under the last history only."""
 
 
-def history_columns(coordinates: tuple[str, ...]) -> tuple[str, ...]:
+def plotted_columns(coordinates: tuple[str, ...]) -> tuple[str, ...]:
     """Return the columns the histories of a model with ``coordinates`` draw, top to bottom."""
     return (*coordinates, "eta")
 
@@ -30,7 +30,7 @@ def time_histories(source: ColumnDataSource) -> GridPlot:
     """Return the stacked time histories of every coordinate in ``source`` and of η; they share one t range, so
     they pan and zoom together."""
     t_range, style = DataRange1d(range_padding=0), AxisStyle()
-    columns = history_columns(coordinates_of(source.data))
+    columns = plotted_columns(coordinates_of(source.data))
     height = panel_height(len(columns))
     figures = []
     for name in columns:
