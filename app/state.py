@@ -13,7 +13,7 @@ import math
 import param
 
 from slosh_core import PRESETS, SystemParams
-from slosh_core.params import BAFFLE_FORMULAS, MODE_SETS, TRUNCATIONS, Mode
+from slosh_core.params import BAFFLE_FORMULA_NAMES, MODE_SETS, TRUNCATION_NAMES, Mode
 
 from .coordinates import DEFAULT_MODE_SET, STRUCTURE_DOF, dof_names_of, mode_coordinates, nonplanar_coordinates
 from .labels import mode_role
@@ -194,9 +194,9 @@ class AppState(ModalInputs):
     mode_set = NameSelector(objects=list(MODE_SETS), default=DEFAULT_MODE_SET, label="Modes",
                               doc="Which sloshing modes the model has: the paper's five, or a larger set (more "
                                   "coordinates, slower runs).")
-    truncation = param.Selector(objects=list(TRUNCATIONS), default=_DEFAULTS.truncation, label="Truncation",
+    truncation = param.Selector(objects=list(TRUNCATION_NAMES), default=_DEFAULTS.truncation, label="Truncation",
                                 doc="'nm': the paper's Narimanov–Moiseev ordering; 'full': all second-order terms.")
-    baffle_formula = param.Selector(objects=list(BAFFLE_FORMULAS), default=_DEFAULTS.baffle_formula,
+    baffle_formula = param.Selector(objects=list(BAFFLE_FORMULA_NAMES), default=_DEFAULTS.baffle_formula,
                                     label="Miles formula",
                                     doc="'paper': log decrement of Eq. 18; 'handbook': Miles' damping-ratio form.")
 

@@ -31,7 +31,7 @@ from app.views.response import response_view
 from app.views.simulation import simulation_view
 from slosh_core import PRESETS, build_model, linear_frequencies, preset, simulate
 from slosh_core.coefficients import coefficients
-from slosh_core.params import BAFFLE_FORMULAS, DEFAULT_MODES, MODE_SETS, TRUNCATIONS
+from slosh_core.params import BAFFLE_FORMULA_NAMES, DEFAULT_MODES, MODE_SETS, TRUNCATION_NAMES
 from slosh_core.progress import Progress
 from slosh_core.sweep import frequency_grid, sweep
 
@@ -86,8 +86,8 @@ def test_the_choices_come_from_slosh_cores_registries(session):
     state = session.state
     assert state.param.mode_set.objects == list(MODE_SETS) and state.mode_set == DEFAULT_MODE_SET
     assert MODE_SETS[DEFAULT_MODE_SET] == DEFAULT_MODES
-    assert state.param.truncation.objects == list(TRUNCATIONS)
-    assert state.param.baffle_formula.objects == list(BAFFLE_FORMULAS)
+    assert state.param.truncation.objects == list(TRUNCATION_NAMES)
+    assert state.param.baffle_formula.objects == list(BAFFLE_FORMULA_NAMES)
     card = advanced(state)
     card.collapsed = False
     [choice] = card.select(pn.widgets.RadioBoxGroup)
