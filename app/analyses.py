@@ -7,8 +7,8 @@
   benchmark's brute-force sweeps use).
 - :class:`SweepRequest`: up and down sweeps of the current parameters and of the comparison cases, run
   together as batched lanes by :func:`slosh_core.sweep_many` (cached on disk per lane by slosh_core).
-- :class:`DiagramRequest`, :class:`SetRequest`: :func:`~slosh_core.bifurcation.bifurcation_points` at the
-  current ``E_ex`` and :func:`~slosh_core.bifurcation.bifurcation_set`, shared by all sessions of the process
+- :class:`DiagramRequest`, :class:`SetRequest`: :func:`~slosh_core.bifurcation_points` at the
+  current ``E_ex`` and :func:`~slosh_core.bifurcation_set`, shared by all sessions of the process
   (:data:`STABILITY_RESULTS`).
 
 A request holds only validated, immutable values, so a worker never sees the user's later changes; the
@@ -24,18 +24,27 @@ from dataclasses import dataclass, fields
 import numpy as np
 import param
 
-from slosh_core import CancelToken, SweepResults, SystemParams, linear_frequencies, sweep_many
-from slosh_core.bifurcation import BifurcationDiagram, BifurcationSet, bifurcation_points, bifurcation_set
+from slosh_core import (
+    BifurcationDiagram,
+    BifurcationSet,
+    BifurcationSetOptions,
+    CancelToken,
+    SweepResults,
+    SweepSettings,
+    SystemParams,
+    bifurcation_points,
+    bifurcation_set,
+    frequency_grid,
+    linear_frequencies,
+    sweep_many,
+)
 from slosh_core.linear import LinearFrequencies
-from slosh_core.sweep import SweepSettings, frequency_grid
+from slosh_core.paper import FIG11_NU, FIG11_SETTINGS, LARGE_DAMPER, SMALL_DAMPER
 
 from .jobs import Report, SharedResults
 
-SMALL_DAMPER, LARGE_DAMPER = 0.098, 0.15
-"""The paper's structural damping ratios of System B in Fig. 11 (ζ_xs, ζ_xb)."""
-
-COMPARISONS = {"none": "This system only", "baffle": "Baffle on / off", "damper": "ζ_x 0.098 / 0.15",
-               "fig11": "Fig. 11: all four"}
+COMPARISONS = {"none": "This system only", "baffle": "Baffle on / off",
+               "damper": f"ζ_x {SMALL_DAMPER:g} / {LARGE_DAMPER:g}", "fig11": "Fig. 11: all four"}
 """One-click comparisons of the Response tab: overlaid sweeps of variants of the current parameters."""
 
 MAX_FREQUENCIES = 401
@@ -47,7 +56,8 @@ SET_FIELDS = ("E_from", "E_to", "E_count")
 PRESET_SETTINGS = {
     "A": {"nu_from": 0.75, "nu_to": 1.15, "nu_step": 0.005, "t_per": 2500.0, "dt": 0.1},
     "A-h/a=2": {"nu_from": 0.75, "nu_to": 1.15, "nu_step": 0.005, "t_per": 2500.0, "dt": 0.1},
-    "B": {"nu_from": 0.5, "nu_to": 1.3, "nu_step": 0.01, "t_per": 2500.0, "dt": 0.5},
+    "B": {**dict(zip(("nu_from", "nu_to", "nu_step"), FIG11_NU)), "t_per": FIG11_SETTINGS.t_per,
+          "dt": FIG11_SETTINGS.dt},
 }
 """Sweep settings a preset brings (a custom system keeps the current ones)."""
 
@@ -63,8 +73,8 @@ def scheduler_address() -> str | None:
 class AnalysisSettings(param.Parameterized):
     """Frequency range and sweep settings (Response and Bifurcation tabs), ``E_ex`` range of the set.
 
-    Bounds are the first validation; :func:`~slosh_core.sweep.frequency_grid` and
-    :class:`~slosh_core.sweep.SweepSettings` check the combinations and give the message the page shows.
+    Bounds are the first validation; :func:`~slosh_core.frequency_grid` and
+    :class:`~slosh_core.SweepSettings` check the combinations and give the message the page shows.
     """
 
     nu_from = param.Number(0.75, bounds=(0.05, 5.0), label="ν_x from", doc="Lowest excitation frequency.")
@@ -197,8 +207,8 @@ class SweepRequest:
             if progress is not None:
                 progress(done, total, message)
 
-        results = sweep_many([c.params for c in self.cases], self.grid, direction="both", t_per=self.t_per,
-                             dt=self.dt, progress=report, cancel=cancel, scheduler=self.scheduler)
+        results = sweep_many([c.params for c in self.cases], self.grid, SweepSettings(t_per=self.t_per, dt=self.dt),
+                             progress=report, cancel=cancel, scheduler=self.scheduler)
         looked = first[1] if len(first) > 1 else (0, 1, "")
         return SweepOutcome(self, tuple(results), looked[0] / looked[1] if looked[1] else 0.0)
 
@@ -235,7 +245,7 @@ class DiagramRequest:
         return cls(_without_frequency(params, settings.nu_from), float(settings.nu_from), float(settings.nu_to))
 
     def run(self, progress: Report | None = None, cancel: CancelToken | None = None) -> StabilityOutcome:
-        """Return the outcome whose value is the :class:`~slosh_core.bifurcation.BifurcationDiagram`."""
+        """Return the outcome whose value is the :class:`~slosh_core.BifurcationDiagram`."""
 
         def compute() -> BifurcationDiagram:
             return bifurcation_points(self.params, self.nu_from, self.nu_to, progress=progress, cancel=cancel)
@@ -273,8 +283,9 @@ class SetRequest:
         """Return the outcome whose value is a :class:`SetResult`."""
 
         def compute() -> SetResult:
-            found = bifurcation_set(self.params, self.E_from, self.E_to, self.E_count, progress=progress,
-                                    cancel=cancel, nu_from=self.nu_from, nu_to=self.nu_to)
+            options = BifurcationSetOptions(self.E_from, self.E_to, self.E_count, nu_from=self.nu_from,
+                                            nu_to=self.nu_to)
+            found = bifurcation_set(self.params, options, progress=progress, cancel=cancel)
             return SetResult(found, linear_frequencies(self.params))
 
         return _shared(self, compute, progress, cancel)

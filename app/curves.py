@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from slosh_core import SweepResults
-from slosh_core.bifurcation import BifurcationDiagram, BifurcationSet
+from slosh_core import BifurcationDiagram, BifurcationSet, SweepResults
 
 Columns = dict[str, np.ndarray | list]
 
@@ -50,6 +49,11 @@ def point_sweep_column_names() -> list[str]:
     return ["case", "color", "nu", *SWEEP_SERIES, *(f"{k}_{d}" for d in DIRECTIONS for k in ("motion", "fill"))]
 
 
+def _radius(result, name: str) -> np.ndarray:
+    """Return the mean polar radii of coordinate ``name`` of a sweep or swirl branch (NaN if it has none)."""
+    return np.asarray(result.radii.get(name, np.full(len(result.nu_x), np.nan)))
+
+
 def empty_line_columns() -> Columns:
     return {name: [] for name in line_column_names()}
 
@@ -78,8 +82,8 @@ def sweep_series(results: SweepResults) -> Columns:
             raise ValueError("the up and down sweeps do not share one frequency grid")
         for name in COORDINATES:
             data[f"{name}_{d}"] = np.asarray(r.amplitude[name])[order]
-        data[f"r2_{d}"] = np.asarray(r.r2)[order]
-        data[f"r5_{d}"] = np.asarray(r.r5)[order]
+        data[f"r2_{d}"] = _radius(r, "q2")[order]
+        data[f"r5_{d}"] = _radius(r, "q5")[order]
         data[f"motion_{d}"] = [motion(r, k) for k in range(len(nu))][order]
     return data
 
@@ -175,7 +179,7 @@ def swirl_columns(diagram: BifurcationDiagram) -> Columns:
     for sw in diagram.swirl_branches:
         part: Columns = {"nu": np.asarray(sw.nu_x, dtype=float), "mu": np.asarray(sw.max_multiplier, dtype=float)}
         series = {name: sw.amplitudes.get(name, np.full(len(sw.nu_x), np.nan)) for name in COORDINATES}
-        series.update(r2=sw.r2, r5=sw.r5)
+        series.update(r2=_radius(sw, "q2"), r5=_radius(sw, "q5"))
         for name, values in series.items():
             part[f"{name}_stable"], part[f"{name}_unstable"] = split_by_stability(values, sw.stable)
         parts.append(part)
@@ -215,7 +219,8 @@ def point_columns(diagram: BifurcationDiagram) -> Columns:
     rows = []
     b = diagram.branch
     branches = [(diagram.points, np.asarray(b.nu_x), b.amplitudes, None, None)]
-    branches += [(sw.points, np.asarray(sw.nu_x), sw.amplitudes, sw.r2, sw.r5) for sw in diagram.swirl_branches]
+    branches += [(sw.points, np.asarray(sw.nu_x), sw.amplitudes, _radius(sw, "q2"), _radius(sw, "q5"))
+                 for sw in diagram.swirl_branches]
     for points, nu_b, amplitudes, r2, r5 in branches:
         for sp in points:
             row = {"nu": float(sp.nu_x), "kind": sp.kind, "name": POINT_NAMES.get(sp.kind, sp.kind),

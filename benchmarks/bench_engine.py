@@ -18,7 +18,7 @@ import numpy as np
 
 from slosh_core.bench import bench_history, bench_python, bench_rk4, bench_solve_ivp, format_report
 from slosh_core.engine import coefficient_matrix, integrate_lanes, with_frequency
-from slosh_core.sweep import fig11_params
+from slosh_core.paper import fig11_params
 from slosh_core.warmup import warmup
 
 

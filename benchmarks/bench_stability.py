@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from slosh_core import preset
-from slosh_core.bifurcation import bifurcation_points, bifurcation_set
+from slosh_core.bifurcation import BifurcationSetOptions, bifurcation_points, bifurcation_set
 from slosh_core.engine import coefficient_matrix, integrate_lanes, with_frequency
 from slosh_core.linear import linear_frequencies
 from slosh_core.periodic import periodic_orbit
@@ -99,7 +99,7 @@ def main() -> None:
     s_from, s_to = lin.nu_a - 0.05, lin.nu_b + 0.05
     n_freq_set = int(round((s_to - s_from) / STEP)) + 1
     steps_set = 30 * 2 * n_freq_set * steps_run
-    t_s, s = timed(lambda: bifurcation_set(p, 0.002, 0.015, 30), args.repeat)
+    t_s, s = timed(lambda: bifurcation_set(p, BifurcationSetOptions(0.002, 0.015, 30)), args.repeat)
     rate60 = max(rate60, sweep_rate(p, 60))  # measured again after the runs: the brute force gets the better one
     brute60 = steps_set / rate60
     brute2 = steps_set / rate2

@@ -19,7 +19,8 @@ import time
 from slosh_core.bench import bench_fig11, bench_warmup, format_report
 from slosh_core.cache import Cache
 from slosh_core.jobs import DaskExecutor, ProcessExecutor
-from slosh_core.sweep import FIG11_GRID, fig11_params, sweep_many
+from slosh_core.paper import FIG11_GRID, FIG11_SETTINGS, fig11_params
+from slosh_core.sweeps import sweep_many
 from slosh_core.warmup import warmup
 
 
@@ -28,7 +29,7 @@ def cold_on(executor, repeats=3):
     with tempfile.TemporaryDirectory() as d:
         for i in range(repeats):
             t0 = time.perf_counter()
-            sweep_many(fig11_params(), FIG11_GRID, "both", cache=Cache(os.path.join(d, str(i))), executor=executor)
+            sweep_many(fig11_params(), FIG11_GRID, FIG11_SETTINGS, cache=Cache(os.path.join(d, str(i))), executor=executor)
             times.append(time.perf_counter() - t0)
     return statistics.median(times), times
 

@@ -1,16 +1,29 @@
 """slosh_core: nonlinear dynamics of a liquid-filled tank on a spring–damper mass (liquid–spacecraft system).
 
 Pipeline: parameters → modes → coefficients → equations → integrators → analyses. Nothing here imports
-Panel, HoloViews or Bokeh. Sweeps: ``from slosh_core.sweep import sweep`` (the name ``slosh_core.sweep`` is
-the module, so the function is not re-exported here).
+Panel, HoloViews or Bokeh. The public verbs — :func:`simulate`, :func:`sweep` / :func:`sweep_many`,
+:func:`periodic_orbit`, :func:`bifurcation_points`, :func:`bifurcation_set`, :func:`linear_frequencies` —
+and their options and results are importable from here; long verbs take ``progress=`` and ``cancel=``
+(:mod:`slosh_core.progress`). The paper's data are in :mod:`slosh_core.paper`.
 """
 
+from .bifurcation import (
+    BifurcationDiagram,
+    BifurcationSet,
+    BifurcationSetOptions,
+    PlanarBranch,
+    SwirlBranch,
+    bifurcation_points,
+    bifurcation_set,
+)
+from .continuation import ContinuationOptions, SpecialPoint
 from .equations import Model, ModelError, build_model, energy, mass_matrix
 from .integrate import IntegrationError, SimulationResult, simulate
-from .jobs import Cancelled, CancelToken
 from .linear import LinearFrequencies, linear_frequencies
-from .params import DEFAULT_MODES, PRESETS, SystemParams, preset
-from .sweep import SweepResult, SweepResults, sweep_many
+from .params import DEFAULT_MODES, MODE_SETS, PRESETS, SystemParams, preset
+from .periodic import ConvergenceError, PeriodicOrbit, ShootingOptions, periodic_orbit
+from .progress import Cancelled, CancelToken, Progress, TqdmProgress
+from .sweeps import SweepResult, SweepResults, SweepSettings, frequency_grid, sweep, sweep_many
 
 MODEL_VERSION = "1"
 """Changes whenever the numerics change, so that cached results of an older model are not reused."""
@@ -18,22 +31,41 @@ MODEL_VERSION = "1"
 __all__ = [
     "DEFAULT_MODES",
     "MODEL_VERSION",
+    "MODE_SETS",
     "PRESETS",
+    "BifurcationDiagram",
+    "BifurcationSet",
+    "BifurcationSetOptions",
+    "CancelToken",
+    "Cancelled",
+    "ContinuationOptions",
+    "ConvergenceError",
     "IntegrationError",
     "LinearFrequencies",
     "Model",
     "ModelError",
+    "PeriodicOrbit",
+    "PlanarBranch",
+    "Progress",
+    "ShootingOptions",
     "SimulationResult",
-    "SystemParams",
-    "build_model",
-    "energy",
-    "linear_frequencies",
-    "mass_matrix",
-    "preset",
-    "simulate",
-    "sweep_many",
+    "SpecialPoint",
+    "SwirlBranch",
     "SweepResult",
     "SweepResults",
-    "CancelToken",
-    "Cancelled",
+    "SweepSettings",
+    "SystemParams",
+    "TqdmProgress",
+    "bifurcation_points",
+    "bifurcation_set",
+    "build_model",
+    "energy",
+    "frequency_grid",
+    "linear_frequencies",
+    "mass_matrix",
+    "periodic_orbit",
+    "preset",
+    "simulate",
+    "sweep",
+    "sweep_many",
 ]

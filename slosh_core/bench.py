@@ -194,11 +194,12 @@ def bench_fig11(repeats: int = 3, executor=None) -> dict:
     """Return the Fig. 11 set's wall times: first (System B coefficients not yet built), cold (empty
     result cache, everything else warm; median of ``repeats``), cached."""
     from .cache import Cache
-    from .sweep import FIG11_GRID, fig11_params, sweep_many
+    from .paper import FIG11_GRID, FIG11_SETTINGS, fig11_params
+    from .sweeps import sweep_many
 
     def run(cache):
         t0 = time.perf_counter()
-        sweep_many(fig11_params(), FIG11_GRID, "both", t_per=2500.0, dt=0.5, cache=cache, executor=executor)
+        sweep_many(fig11_params(), FIG11_GRID, FIG11_SETTINGS, cache=cache, executor=executor)
         return time.perf_counter() - t0
 
     with tempfile.TemporaryDirectory(prefix="slosh-bench-") as d:

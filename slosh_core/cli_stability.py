@@ -15,7 +15,8 @@ import sys
 import numpy as np
 
 from .periodic import ConvergenceError
-from .progress import Cancelled
+from .progress import Cancelled, TqdmProgress
+from .sweeps.results import radius_key
 
 
 def _pair(z) -> list[float]:
@@ -53,20 +54,10 @@ def _fmt_mu(mu) -> str:
     return ", ".join(f"{z.real:+.5f}{z.imag:+.5f}i (|{abs(z):.5f}|)" for z in mu)
 
 
-def _progress_bar(args):
-    """Return a terminal progress callback on stderr (None with ``--json`` or when stderr is not a TTY)."""
-    if args.json or not sys.stderr.isatty():
-        return None
-
-    def show(done, total, message):
-        width = 30
-        k = int(width * done / max(total, 1))
-        sys.stderr.write(f"\r[{'#' * k}{'.' * (width - k)}] {message[:50]:<50}")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-    return show
+def _progress_bar(args, desc: str):
+    """Return a terminal progress bar on stderr (:class:`~slosh_core.progress.TqdmProgress`; off with ``--json``
+    or when stderr is not a TTY)."""
+    return TqdmProgress(desc=desc, disable=True if args.json else None, unit="step")
 
 
 def _fail(command: str, exc: Exception) -> int:
@@ -111,8 +102,8 @@ def cmd_bifurcation(args) -> int:
 
     p = params_from_args(args)
     try:
-        d = bifurcation_points(p, args.nu_from, args.nu_to, progress=_progress_bar(args), swirl=not args.no_swirl,
-                               steps_per_period=args.steps_per_period)
+        d = bifurcation_points(p, args.nu_from, args.nu_to, progress=_progress_bar(args, "bifurcation"),
+                               swirl=not args.no_swirl, steps_per_period=args.steps_per_period)
     except (ConvergenceError, Cancelled) as exc:
         return _fail("bifurcation", exc)
     payload = d.to_dict()
@@ -130,8 +121,9 @@ def cmd_bifurcation(args) -> int:
         lines.append("hysteresis (stable swirl and stable planar response coexist): "
                      + ", ".join(f"[{lo:.5f}, {hi:.5f}]" for lo, hi in d.hysteresis_intervals))
     for sw in d.swirl_branches:
+        radii = ", ".join(f"max {radius_key(name)} = {np.nanmax(sw.radii[name]):.4f}" for name in sw.track)
         lines.append(f"swirl branch from nu_x = {sw.origin:.5f}: {len(sw.nu_x)} points, ends '{sw.end}' at "
-                     f"{sw.end_nu:.5f}; max r2 = {np.nanmax(sw.r2):.4f}, max r5 = {np.nanmax(sw.r5):.4f}")
+                     f"{sw.end_nu:.5f}; {radii}")
         for sp in sw.points:
             lines.append(f"    {sp.kind:<16} nu_x = {sp.nu_x:.6f}")
         if sw.note:
@@ -143,13 +135,14 @@ def cmd_bifurcation(args) -> int:
 
 def cmd_bifurcation_set(args) -> int:
     """Boundary of the unstable planar response in (nu_x, E_ex) for ``--n`` values of E_ex, and E_min."""
-    from .bifurcation import bifurcation_set
+    from .bifurcation import BifurcationSetOptions, bifurcation_set
     from .cli import params_from_args
 
     p = params_from_args(args)
+    options = BifurcationSetOptions(args.E_from, args.E_to, args.n, nu_from=args.nu_from, nu_to=args.nu_to,
+                                    steps_per_period=args.steps_per_period)
     try:
-        s = bifurcation_set(p, args.E_from, args.E_to, args.n, progress=_progress_bar(args), nu_from=args.nu_from,
-                            nu_to=args.nu_to, steps_per_period=args.steps_per_period)
+        s = bifurcation_set(p, options, progress=_progress_bar(args, "bifurcation set"))
     except (ConvergenceError, Cancelled) as exc:
         return _fail("bifurcation-set", exc)
     if args.csv:
@@ -176,6 +169,8 @@ def cmd_bifurcation_set(args) -> int:
 
 def register(command) -> None:
     """Add this module's subcommands through ``command(name, func, help) -> subparser``."""
+    from .paper import FIG10_E_RANGE
+
     steps_help = "RK4 steps per forcing period of the shooting method (default 128)"
     sp = command("periodic", cmd_periodic, "periodic response at --nu-x, --E-ex by shooting; Floquet multipliers")
     sp.add_argument("--steps-per-period", type=int, default=None, metavar="N", help=steps_help)
@@ -187,8 +182,9 @@ def register(command) -> None:
     sp.add_argument("--steps-per-period", type=int, default=None, metavar="N", help=steps_help)
     sp = command("bifurcation-set", cmd_bifurcation_set,
                  "region of unstable planar response in (nu_x, E_ex) and the minimum E_ex for nonplanar motion")
-    sp.add_argument("--E-from", type=float, default=0.002, metavar="X", help="smallest E_ex (default 0.002)")
-    sp.add_argument("--E-to", type=float, default=0.015, metavar="X", help="largest E_ex (default 0.015)")
+    E_from, E_to = FIG10_E_RANGE
+    sp.add_argument("--E-from", type=float, default=E_from, metavar="X", help=f"smallest E_ex (default {E_from:g})")
+    sp.add_argument("--E-to", type=float, default=E_to, metavar="X", help=f"largest E_ex (default {E_to:g})")
     sp.add_argument("--n", type=int, default=30, metavar="N", help="number of E_ex values (default 30)")
     sp.add_argument("--nu-from", type=float, default=None, metavar="X", help="start of nu_x (default nu_a - 0.05)")
     sp.add_argument("--nu-to", type=float, default=None, metavar="X", help="end of nu_x (default nu_b + 0.05)")

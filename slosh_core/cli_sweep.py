@@ -1,7 +1,8 @@
 """CLI commands of the sweep engine (``slosh sweep``, ``slosh bench``).
 
 ``slosh sweep`` prints a table per direction (``--json``: ``{"up": [rows], "down": [rows], "params": …,
-"settings": …}``, rows with ``nu_x, X, q1 … q5, eta, r2, r5, planar, stopped``; NaN becomes null) and
+"settings": …}``, rows with ``nu_x``, every coordinate (``X, q1 … q5``), ``eta``, the radii of the nonplanar
+modes (``r2, r5``), ``planar``, ``stopped``; NaN becomes null) and
 shows a progress bar on stderr when stderr is a terminal and ``--json`` is not given. Exit status: 0,
 2 for bad input, 3 if a sweep stopped (its rows say where and why; the output is still complete),
 4 if a worker failed, 130 when interrupted (finished frequencies stay in the cache).
@@ -37,16 +38,17 @@ def cmd_sweep(args) -> int:
     """Run an experiment-simulating sweep and print/write its rows."""
     from .cli import params_from_args
     from .jobs import TqdmProgress, WorkerError
-    from .sweep import frequency_grid, sweep
+    from .sweeps import SweepSettings, frequency_grid, sweep
 
     p = params_from_args(args)
     grid = frequency_grid(args.nu_from, args.nu_to, args.nu_step)
+    settings = SweepSettings(t_per=args.t_per, dt=args.dt, seed=args.seed, tail_fraction=args.tail_fraction,
+                             on_stop=args.on_stop, phase=args.phase, direction=args.direction)
     cache = False if args.no_cache else None
     bar = TqdmProgress(desc="sweep", disable=True if args.json else None)
     try:
-        res = sweep(p, grid, args.direction, t_per=args.t_per, dt=args.dt, seed=args.seed,
-                    tail_fraction=args.tail_fraction, progress=bar, cache=cache, cache_dir=args.cache_dir,
-                    scheduler=args.scheduler, executor=args.executor, phase=args.phase, on_stop=args.on_stop)
+        res = sweep(p, grid, settings, progress=bar, cache=cache, cache_dir=args.cache_dir, scheduler=args.scheduler,
+                    executor=args.executor)
     except KeyboardInterrupt:
         print("slosh sweep: interrupted; finished frequencies are kept in the cache", file=sys.stderr)
         return 130
@@ -96,16 +98,19 @@ def cmd_bench(args) -> int:
 def register(command) -> None:
     """Add this module's subcommands through ``command(name, func, help) -> subparser``."""
     from .jobs import EXECUTORS
-    from .sweep import DIRECTIONS, ON_STOP, PHASES
+    from .paper import FIG11_NU, FIG11_SETTINGS
+    from .sweeps import DIRECTIONS, ON_STOP, PHASES
 
+    nu_from, nu_to, nu_step = FIG11_NU
+    fig11 = FIG11_SETTINGS
     sp = command("sweep", cmd_sweep, "experiment-simulating frequency sweep (the paper's algorithm), up and/or down")
-    g = sp.add_argument_group("sweep")
-    g.add_argument("--nu-from", type=float, default=0.5, metavar="X", help="first excitation frequency (0.5)")
-    g.add_argument("--nu-to", type=float, default=1.3, metavar="X", help="last excitation frequency (1.3)")
-    g.add_argument("--nu-step", type=float, default=0.01, metavar="X", help="frequency step (0.01)")
-    g.add_argument("--direction", choices=DIRECTIONS, default="both", help="up, down or both (both)")
-    g.add_argument("--t-per", type=float, default=2500.0, metavar="T", help="time per frequency (2500)")
-    g.add_argument("--dt", type=float, default=0.5, metavar="X", help="RK4 step (0.5)")
+    g = sp.add_argument_group("sweep (defaults: the paper's Fig. 11)")
+    g.add_argument("--nu-from", type=float, default=nu_from, metavar="X", help=f"first excitation frequency ({nu_from:g})")
+    g.add_argument("--nu-to", type=float, default=nu_to, metavar="X", help=f"last excitation frequency ({nu_to:g})")
+    g.add_argument("--nu-step", type=float, default=nu_step, metavar="X", help=f"frequency step ({nu_step:g})")
+    g.add_argument("--direction", choices=DIRECTIONS, default=fig11.direction, help="up, down or both (both)")
+    g.add_argument("--t-per", type=float, default=fig11.t_per, metavar="T", help=f"time per frequency ({fig11.t_per:g})")
+    g.add_argument("--dt", type=float, default=fig11.dt, metavar="X", help=f"RK4 step ({fig11.dt:g})")
     g.add_argument("--seed", type=float, default=1e-4, metavar="X", help="nonplanar re-seed of q2, units of d (1e-4)")
     g.add_argument("--tail-fraction", type=float, default=0.1, metavar="X", help="tail for the amplitudes (0.1)")
     g.add_argument("--phase", choices=PHASES, default="continuous", help="excitation phase at a switch")

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .periodic import ConvergenceError, Linearization, PeriodMap, find_orbit, sort_multipliers
-from .progress import check_cancel
+from .progress import as_progress, check_cancel
 
 KINDS = ("fold", "pitchfork", "period_doubling", "neimark_sacker", "branch_point")
 """Kinds of :class:`SpecialPoint`."""
@@ -146,7 +146,8 @@ def critical(mu: np.ndarray) -> complex:
 class Continuation:
     """Continuation of one branch family: planar (``planar=True``) or full, in ``par`` ('nu' or 'E').
 
-    ``fixed``: the value of the other parameter. ``cancel``: duck-typed token (``.cancelled``).
+    ``fixed``: the value of the other parameter. ``cancel``: a :class:`~slosh_core.progress.CancelToken` (or any
+    object with ``cancelled``), checked before every step and map evaluation.
     """
 
     def __init__(self, pmap: PeriodMap, planar: bool = True, par: str = "nu", fixed: float = 0.0,
@@ -327,9 +328,31 @@ class Continuation:
         """Continue from ``first`` until ``p`` leaves ``[p_min, p_max]`` (the last point lands on the bound),
         ``stop(points)`` returns a reason, or steps run out; return the points (``end_reason`` says why).
 
-        ``progress(p)`` is called at every point; where ``fine(point)`` is true the next parameter change
+        ``progress``: a callable ``(done, total, message)`` or a meter (:func:`~slosh_core.progress.as_progress`),
+        reported at every point: ``done`` of ``total = 1000`` is the largest fraction so far of the way from
+        ``first`` to the bound its tangent heads for. Where ``fine(point)`` is true the next parameter change
         is limited to ``options.dp_fine``.
         """
+        meter = as_progress(progress)
+        name = "nu_x" if self.par == "nu" else "E_ex"
+        p0 = self._p(first)
+        bound = p_max if first.tangent[-1] > 0 else p_min
+        covered = 0
+
+        def report(pt: BranchPoint) -> None:
+            nonlocal covered
+            way = 1.0 if bound == p0 else (self._p(pt) - p0) / (bound - p0)
+            covered = max(covered, int(round(1000 * min(max(way, 0.0), 1.0))))
+            meter.step(covered, 1000, f"{name} = {self._p(pt):.4f}")
+
+        meter.init(1000, f"{name} = {p0:.4f}")
+        try:
+            return self._march(first, p_min, p_max, stop, fine, report)
+        finally:
+            meter.close()
+
+    def _march(self, first: BranchPoint, p_min: float, p_max: float, stop, fine, report) -> list[BranchPoint]:
+        """The stepping loop of :meth:`run`; ``report(point)`` is called at every new point."""
         o = self.options
         pts = [first]
         ds = o.ds
@@ -359,8 +382,7 @@ class Continuation:
                     break
                 continue
             pts.append(new)
-            if progress is not None:
-                progress(self._p(new))
+            report(new)
             if target is not None:
                 self.end_reason = "range"
                 break

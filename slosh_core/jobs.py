@@ -1,6 +1,6 @@
 """Running long work: executors (in-process threads, a local process pool, a Dask cluster), progress, cancel.
 
-The sweep engine (:mod:`slosh_core.sweep`) cuts its work into *tasks* (a batch of lanes advanced over a
+The sweep engine (:mod:`slosh_core.sweeps`) cuts its work into *tasks* (a batch of lanes advanced over a
 few frequencies) and hands them to an executor; between rounds of tasks it stores what finished, reports
 progress and checks the cancel token. This module knows nothing about the physics.
 

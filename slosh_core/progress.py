@@ -134,6 +134,22 @@ def as_progress(progress) -> Progress:
                     "object with init/step/close")
 
 
+def part_of(meter: Progress, start: float, end: float, total: int,
+            prefix: str = "") -> Callable[[int, int, str], None]:
+    """Return a callback that reports a part of a longer job on ``meter``.
+
+    The part's ``(done, part_total, message)`` becomes ``meter.step(start + (end - start) · done / part_total,
+    total, prefix + message)`` (rounded down), so a sub-task with its own count (a continuation, one of several
+    branches) fills ``[start, end]`` of the job's ``total``; it grows while the part's ``done`` grows.
+    """
+
+    def report(done: int, part_total: int, message: str = "") -> None:
+        fraction = min(max(done / part_total, 0.0), 1.0) if part_total else 0.0
+        meter.step(int(start + (end - start) * fraction), total, prefix + message)
+
+    return report
+
+
 def check_cancel(cancel: CancelToken | None, message: str = "cancelled by the caller (cancel token set)") -> None:
     """Raise :class:`Cancelled` with ``message`` if ``cancel`` is a token that was cancelled (None: never)."""
     if cancel is not None and cancel.cancelled:

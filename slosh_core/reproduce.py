@@ -12,25 +12,18 @@ import csv
 import math
 import os
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from . import figures
-from .bifurcation import bifurcation_points, bifurcation_set
+from . import figures, paper
+from .bifurcation import BifurcationSetOptions, bifurcation_points, bifurcation_set
 from .integrate import SimulationResult, simulate
 from .linear import linear_frequencies
 from .params import preset
-from .sweep import fig11_params, frequency_grid, sweep, sweep_many
-
-PAPER_POINTS = (0.8875, 0.9505)
-"""The paper's synchronous Hopf bifurcation frequencies of System A at E_ex = 0.010."""
-PAPER_E_MIN = 0.0087
-
-SEEDS = {"q2": 0.01, "q5": 0.001}
-"""Initial nonplanar seeds of the paper's examples 1 and 2."""
+from .progress import CancelToken, as_progress, check_cancel
+from .sweeps import SweepSettings, frequency_grid, radius_key, sweep, sweep_many
 
 
 @dataclass
@@ -86,10 +79,9 @@ def _pct(ours: float, paper: float) -> str:
 
 def linear_section(report: Report) -> None:
     """Table rows for ν1, ν_a, ν_b of A, A-h/a=2 and B."""
-    paper = {"A": (0.9024, 0.8428, 1.0101), "A-h/a=2": (0.9024, 0.8428, 1.0101), "B": (0.8495, 0.6617, 1.0384)}
     notes = {"A": "printed h = 3.0 cm (h/a = 1.935)", "A-h/a=2": "h = d = 3.1 cm: the depth that reproduces the paper",
              "B": ""}
-    for name, (nu1, nua, nub) in paper.items():
+    for name, (nu1, nua, nub) in paper.LINEAR_FREQUENCIES.items():
         lin = linear_frequencies(preset(name))
         report.add(f"ν1 ({name})", f"{nu1:.4f}", f"{lin.nu[0]:.4f}", "0 (input)", "ν1 is an input of the model")
         report.add(f"ν_a ({name})", f"{nua:.4f}", f"{lin.nu_a:.5f}", _pct(lin.nu_a, nua), notes[name])
@@ -99,14 +91,15 @@ def linear_section(report: Report) -> None:
 def examples_section(report: Report, t_end: float) -> dict[str, SimulationResult]:
     """Figs. 2–4: System A, E_ex = 0.010, ν_x = 0.80 / 0.90 with seeds, 0.90 from rest."""
     out = report.out
+    seeds = paper.EXAMPLE_SEEDS
     cases = {
-        "fig2_example1": (0.80, SEEDS, "Fig. 2: System A, E_ex = 0.010, ν_x = 0.80, q2(0) = 0.01, q5(0) = 0.001"),
-        "fig3_example2": (0.90, SEEDS, "Fig. 3: System A, E_ex = 0.010, ν_x = 0.90, q2(0) = 0.01, q5(0) = 0.001"),
+        "fig2_example1": (0.80, seeds, "Fig. 2: System A, E_ex = 0.010, ν_x = 0.80, q2(0) = 0.01, q5(0) = 0.001"),
+        "fig3_example2": (0.90, seeds, "Fig. 3: System A, E_ex = 0.010, ν_x = 0.90, q2(0) = 0.01, q5(0) = 0.001"),
         "fig4_example3": (0.90, None, "Fig. 4: System A, E_ex = 0.010, ν_x = 0.90, zero initial conditions"),
     }
     results = {}
     for stem, (nu, init, title) in cases.items():
-        res = simulate(preset("A", nu_x=nu, E_ex=0.010), t_end=t_end, dt=0.1, initial=init)
+        res = simulate(preset("A", nu_x=nu, E_ex=paper.E_EX), t_end=t_end, dt=0.1, initial=init)
         results[stem] = res
         report.file(_history_csv(res, out / f"{stem}.csv", every=5))
         report.file(figures.save_time_histories(res, out / f"{stem}.png", title))
@@ -128,7 +121,7 @@ def phase_section(report: Report, t_end: float) -> None:
     for coord, fig in (("q2", "fig5_phase_q2"), ("q5", "fig6_phase_q5")):
         curves = []
         for nu in (0.80, 0.90, 1.00):
-            res = simulate(preset("A", nu_x=nu), t_end=t_end, dt=0.1, initial=SEEDS)
+            res = simulate(preset("A", nu_x=nu), t_end=t_end, dt=0.1, initial=paper.EXAMPLE_SEEDS)
             curves.append((f"ν_x = {nu:.2f}", res.coordinate(coord), res.velocity(coord)))
         report.file(figures.save_phase_portraits(curves, out / f"{fig}.png",
                                                  f"System A, E_ex = 0.010: ({coord}, d{coord}/dt) from the seeds",
@@ -137,7 +130,7 @@ def phase_section(report: Report, t_end: float) -> None:
     steps = (0.2, 0.1, 0.05)
     tails = {}
     for dt in steps:
-        res = simulate(preset("A", nu_x=1.0), t_end=t_end, dt=dt, initial=SEEDS)
+        res = simulate(preset("A", nu_x=1.0), t_end=t_end, dt=dt, initial=paper.EXAMPLE_SEEDS)
         sel = res.t >= 0.9 * t_end
         tails[dt] = res
         write_rows = [res.t[sel], res.coordinate("q2")[sel], res.velocity("q2")[sel], res.coordinate("q5")[sel],
@@ -160,7 +153,8 @@ def phase_section(report: Report, t_end: float) -> None:
 
 def _sweep_csv(path: Path, results) -> Path:
     """Write every row of a list of SweepResults (with the configuration's label columns) to CSV."""
-    header = ["baffle", "zeta_x", "direction", "nu_x", "X", "q1", "q2", "q3", "q4", "q5", "eta", "r2", "r5", "planar"]
+    first = next(iter(results[0].values())).rows()[0]
+    header = ["baffle", "zeta_x", "direction", *(h for h in first if h != "stopped")]
     cols = {h: [] for h in header}
     for res in results:
         for direction, sw in res.items():
@@ -179,12 +173,14 @@ def _label(p) -> str:
 
 def fig11_section(report: Report, fast: bool) -> None:
     """Fig. 11: System B amplitude–frequency curves of X, q1, q2; baffle on/off × small/large damper."""
-    grid = frequency_grid(0.50, 1.30, 0.02 if fast else 0.01)
-    t_per = 1000.0 if fast else 2500.0
-    results = sweep_many(fig11_params(), grid, "both", t_per=t_per, dt=0.5)
+    nu_from, nu_to, nu_step = paper.FIG11_NU
+    grid = frequency_grid(nu_from, nu_to, 0.02 if fast else nu_step)
+    t_per = 1000.0 if fast else paper.FIG11_SETTINGS.t_per
+    results = sweep_many(paper.fig11_params(), grid, paper.FIG11_SETTINGS.replace(t_per=t_per))
     report.file(_sweep_csv(report.out / "fig11_system_b.csv", results))
-    styles = {(False, 0.098): "tab:red", (False, 0.15): "tab:orange", (True, 0.098): "tab:blue",
-              (True, 0.15): "tab:cyan"}
+    small, large = paper.SMALL_DAMPER, paper.LARGE_DAMPER
+    styles = {(False, small): "tab:red", (False, large): "tab:orange", (True, small): "tab:blue",
+              (True, large): "tab:cyan"}
     panels = []
     for name in ("X", "q1", "q2"):
         lines = []
@@ -207,7 +203,7 @@ def fig11_section(report: Report, fast: bool) -> None:
         return sum(int(np.sum(~r[d].planar & r[d].ok)) for d in r)
 
     nu1 = preset("B").nu1
-    for z in (0.098, 0.15):
+    for z in (small, large):
         off, on = by[(False, z)], by[(True, z)]
         q1_off, q1_on = peak(off, "q1"), peak(on, "q1")
         np_off, np_on = nonplanar(off), nonplanar(on)
@@ -220,15 +216,16 @@ def fig11_section(report: Report, fast: bool) -> None:
                    str(bool(x_on > x_off)).lower(), f"X at ν_x = {off['up'].nu_x[k]:.2f}: {x_off:.4f} → {x_on:.4f}",
                    "w = 1.35 cm, D = 1.50 cm")
     for baffle in (False, True):
-        small, large = by[(baffle, 0.098)], by[(baffle, 0.15)]
-        ok = peak(large, "X") < peak(small, "X") and peak(large, "q1") < peak(small, "q1")
+        lo, hi = by[(baffle, small)], by[(baffle, large)]
+        ok = peak(hi, "X") < peak(lo, "X") and peak(hi, "q1") < peak(lo, "q1")
         report.add(f"Fig. 11 ({'baffle' if baffle else 'no baffle'}): the damper suppresses X and sloshing", "true",
-                   str(ok).lower(), f"peak X {peak(small, 'X'):.4f} → {peak(large, 'X'):.4f}; "
-                   f"peak q1 {peak(small, 'q1'):.4f} → {peak(large, 'q1'):.4f}", "ζ_x 0.098 → 0.15")
-    by_baffle = peak(by[(True, 0.098)], "q1") / peak(by[(False, 0.098)], "q1")
-    by_damper = peak(by[(False, 0.15)], "q1") / peak(by[(False, 0.098)], "q1")
+                   str(ok).lower(), f"peak X {peak(lo, 'X'):.4f} → {peak(hi, 'X'):.4f}; "
+                   f"peak q1 {peak(lo, 'q1'):.4f} → {peak(hi, 'q1'):.4f}", f"ζ_x {small:g} → {large:g}")
+    by_baffle = peak(by[(True, small)], "q1") / peak(by[(False, small)], "q1")
+    by_damper = peak(by[(False, large)], "q1") / peak(by[(False, small)], "q1")
     report.add("Fig. 11: baffle suppresses sloshing more than the damper", "true", str(bool(by_baffle < by_damper)).lower(),
-               f"peak q1 ratio: baffle {by_baffle:.3f}, large damper {by_damper:.3f}", "relative to no baffle, ζ_x = 0.098")
+               f"peak q1 ratio: baffle {by_baffle:.3f}, large damper {by_damper:.3f}",
+               f"relative to no baffle, ζ_x = {small:g}")
 
 
 def osmosis_section(report: Report, fast: bool) -> None:
@@ -245,7 +242,7 @@ def osmosis_section(report: Report, fast: bool) -> None:
     for formula in ("paper", "handbook"):
         plist = [base.replace(baffle=True, baffle_formula=formula, baffle_w=w * base.a, baffle_D=D * base.a)
                  for D in depths for w in widths]
-        results = sweep_many(plist, grid, "up", t_per=t_per, dt=0.5)
+        results = sweep_many(plist, grid, SweepSettings(t_per=t_per, dt=0.5, direction="up"))
         shape = (len(depths), len(widths))
         peak_x = np.array([np.nanmax(r["up"].amplitude["X"]) for r in results]).reshape(shape)
         peak_q1 = np.array([np.nanmax(r["up"].amplitude["q1"]) for r in results]).reshape(shape)
@@ -297,36 +294,38 @@ def _sweep_onsets(results) -> dict[str, float]:
 
 
 def track_section(report: Report, fast: bool) -> None:
-    """Fig. 9: the bifurcation track r2, r5 vs ν_x at E_ex = 0.010 from continuation, confirmed by sweeps."""
-    p = preset("A", E_ex=0.010)
+    """Fig. 9: the bifurcation track (r2, r5 …) vs ν_x at E_ex = 0.010 from continuation, confirmed by sweeps."""
+    p = preset("A", E_ex=paper.E_EX)
     diagram = bifurcation_points(p, 0.80, 1.06)
     grid = frequency_grid(0.80, 1.06, 0.01 if fast else 0.005)
-    sweeps = sweep(p, grid, "both", t_per=1000.0 if fast else 2500.0, dt=0.1)
-    lines_r2, lines_r5 = [], []
+    sweeps = sweep(p, grid, SweepSettings(t_per=1000.0 if fast else 2500.0, dt=0.1))
+    track = sweeps["up"].track
+    lines = {name: [] for name in track}
     for k, sb in enumerate(diagram.swirl_branches):
         for stable, ls in ((True, "-"), (False, ":")):
             mask = sb.stable == stable
-            r2 = np.where(mask, sb.r2, np.nan)
-            r5 = np.where(mask, sb.r5, np.nan)
             label = f"swirl branch {k + 1}, {'stable' if stable else 'unstable'}"
-            lines_r2.append((label, sb.nu_x, r2, {"color": "tab:blue", "ls": ls}))
-            lines_r5.append(("", sb.nu_x, r5, {"color": "tab:blue", "ls": ls}))
+            for i, name in enumerate(track):
+                lines[name].append((label if i == 0 else "", sb.nu_x, np.where(mask, sb.radii[name], np.nan),
+                                    {"color": "tab:blue", "ls": ls}))
     for direction, marker in (("up", "^"), ("down", "v")):
         sw = sweeps[direction]
         style = {"color": "tab:red", "ls": "none", "marker": marker, "ms": 3}
-        lines_r2.append((f"sweep {direction}", sw.nu_x, sw.r2, style))
-        lines_r5.append(("", sw.nu_x, sw.r5, style))
-    report.file(figures.save_curves([("r2 / d", lines_r2), ("r5 / d", lines_r5)], report.out / "fig9_track.png",
+        for i, name in enumerate(track):
+            lines[name].append((f"sweep {direction}" if i == 0 else "", sw.nu_x, sw.radii[name], style))
+    report.file(figures.save_curves([(f"{radius_key(name)} / d", lines[name]) for name in track],
+                                    report.out / "fig9_track.png",
                                     "Fig. 9: System A, E_ex = 0.010 — swirl branches (continuation) and sweeps", "ν_x"))
-    cols = [[], [], [], [], []]
+    cols = [[] for _ in range(3 + len(track))]
     for k, sb in enumerate(diagram.swirl_branches):
-        for nu, r2, r5, st in zip(sb.nu_x, sb.r2, sb.r5, sb.stable):
-            for c, v in zip(cols, (k + 1, nu, r2, r5, int(st))):
+        for j, (nu, st) in enumerate(zip(sb.nu_x, sb.stable)):
+            for c, v in zip(cols, (k + 1, nu, *(sb.radii[name][j] for name in track), int(st))):
                 c.append(v)
-    report.file(write_csv(report.out / "fig9_track_continuation.csv", ["branch", "nu_x", "r2", "r5", "stable"], cols))
+    report.file(write_csv(report.out / "fig9_track_continuation.csv",
+                          ["branch", "nu_x", *(radius_key(name) for name in track), "stable"], cols))
     report.file(_sweep_csv(report.out / "fig9_track_sweeps.csv", [sweeps]))
     forks = _pitchforks(diagram)
-    for paper_nu, crit, sp in zip(PAPER_POINTS, ("supercritical", "subcritical"), forks):
+    for paper_nu, crit, sp in zip(paper.BIFURCATION_POINTS, paper.BIFURCATION_CRITICALITY, forks):
         note = sp.note or ""
         report.add(f"bifurcation ν_x at E_ex = 0.010 (System A), {'lower' if paper_nu < 0.9 else 'upper'}",
                    f"{paper_nu:.4f} ({crit})", f"{sp.nu_x:.4f} ({sp.criticality or 'undetermined'})",
@@ -339,9 +338,9 @@ def track_section(report: Report, fast: bool) -> None:
                    _interval_text(diagram.hysteresis_intervals), "", "between a pitchfork and a swirl fold")
     onsets = _sweep_onsets(sweeps)
     report.add("onset of nonplanar motion, up sweep", "0.8875", f"{onsets['up']:.3f}",
-               f"{onsets['up'] - PAPER_POINTS[0]:+.3f}", f"sweep step {grid[1] - grid[0]:.3f}")
+               f"{onsets['up'] - paper.BIFURCATION_POINTS[0]:+.3f}", f"sweep step {grid[1] - grid[0]:.3f}")
     report.add("onset of nonplanar motion, down sweep", "0.9505", f"{onsets['down']:.3f}",
-               f"{onsets['down'] - PAPER_POINTS[1]:+.3f}", f"sweep step {grid[1] - grid[0]:.3f}")
+               f"{onsets['down'] - paper.BIFURCATION_POINTS[1]:+.3f}", f"sweep step {grid[1] - grid[0]:.3f}")
     periodic = all(sb.periodic for sb in diagram.swirl_branches)
     report.sections.append(("Bifurcation track (Fig. 9)", (
         "The swirl branches come from continuation of the nonplanar periodic orbit born at each "
@@ -354,7 +353,8 @@ def track_section(report: Report, fast: bool) -> None:
 def set_section(report: Report, fast: bool) -> dict:
     """Fig. 10: the bifurcation set in (ν_x, E_ex) and E_min; returns the sets by variant for the analysis."""
     n = 12 if fast else 30
-    sets = {name: bifurcation_set(preset(name), 0.002, 0.015, n) for name in ("A", "A-h/a=2")}
+    options = BifurcationSetOptions(*paper.FIG10_E_RANGE, n)
+    sets = {name: bifurcation_set(preset(name), options) for name in ("A", "A-h/a=2")}
     curves = []
     for name, color in (("A", "tab:blue"), ("A-h/a=2", "tab:green")):
         b = sets[name]
@@ -365,9 +365,9 @@ def set_section(report: Report, fast: bool) -> dict:
         curves.append((f"ours, System {name}: boundary", nu, E, {"color": color}))
         curves.append((f"ours, {name}: E_min = {b.E_min:.4f}", np.array([b.nu_min]), np.array([b.E_min]),
                        {"color": color, "ls": "none", "marker": "v"}))
-    curves.append(("paper: bifurcation points at E_ex = 0.010", np.array(PAPER_POINTS), np.array([0.010, 0.010]),
-                   {"color": "k", "ls": "none", "marker": "o"}))
-    curves.append((f"paper: threshold E_ex = {PAPER_E_MIN}", np.array([0.85, 1.05]), np.array([PAPER_E_MIN] * 2),
+    curves.append(("paper: bifurcation points at E_ex = 0.010", np.array(paper.BIFURCATION_POINTS),
+                   np.array([paper.E_EX] * 2), {"color": "k", "ls": "none", "marker": "o"}))
+    curves.append((f"paper: threshold E_ex = {paper.E_MIN}", np.array([0.85, 1.05]), np.array([paper.E_MIN] * 2),
                    {"color": "k", "ls": ":"}))
     report.file(figures.save_parameter_plane(curves, report.out / "fig10_bifurcation_set.png",
                                              "Fig. 10: bifurcation set (inside: planar response unstable, nonplanar "
@@ -375,8 +375,8 @@ def set_section(report: Report, fast: bool) -> dict:
     for name, b in sets.items():
         report.file(write_csv(report.out / f"fig10_bifurcation_set_{name.replace('/', '_')}.csv",
                               ["E_ex", "nu_lo", "nu_hi"], [b.E_ex, b.nu_lo, b.nu_hi]))
-        report.add(f"threshold E_ex for nonplanar motion ({name})", f"{PAPER_E_MIN:g}",
-                   f"{b.E_min:.5f} (at ν_x = {b.nu_min:.4f})", f"× {b.E_min / PAPER_E_MIN:.2f}",
+        report.add(f"threshold E_ex for nonplanar motion ({name})", f"{paper.E_MIN:g}",
+                   f"{b.E_min:.5f} (at ν_x = {b.nu_min:.4f})", f"× {b.E_min / paper.E_MIN:.2f}",
                    "minimum of the bifurcation set")
     return sets
 
@@ -391,12 +391,12 @@ def _band(params, nu_from=0.80, nu_to=1.08):
 
 def differences_section(report: Report, sets: dict, fast: bool) -> None:
     """Test the likely causes of the band difference at E_ex = 0.010; calibrate the excitation scale."""
-    base = preset("A", E_ex=0.010)
+    base = preset("A", E_ex=paper.E_EX)
     causes = [
         ("nm truncation (reference)", base),
         ("full second-order truncation", base.replace(truncation="full")),
         ("no surface tension (B0 = ∞)", base.replace(B0=math.inf)),
-        ("h/a = 2 (h = d)", preset("A-h/a=2", E_ex=0.010)),
+        ("h/a = 2 (h = d)", preset("A-h/a=2", E_ex=paper.E_EX)),
         ("7 DOF (Y free, ζ_y = ζ_x)", base.replace(y_free=True)),
     ]
     lines = ["Unstable planar intervals of System A at E_ex = 0.010 (paper: 0.8875–0.9505), one candidate cause "
@@ -406,9 +406,9 @@ def differences_section(report: Report, sets: dict, fast: bool) -> None:
     lines += [f"- nm vs full at E_ex = 0.005 (inside the full expansion's domain): nm {_band(preset('A', E_ex=0.005))}; "
               f"full {_band(full_low)}"]
     b = sets["A"]
-    target = PAPER_POINTS[1] - PAPER_POINTS[0]
+    target = paper.BIFURCATION_POINTS[1] - paper.BIFURCATION_POINTS[0]
     E_band = _width_crossing(b, target)
-    scale_min = PAPER_E_MIN / b.E_min
+    scale_min = paper.E_MIN / b.E_min
     band_text = _band(preset("A", E_ex=E_band)) if math.isfinite(E_band) else "n/a"
     lines += ["", "**Calibration of the excitation convention (not of any coefficient).** Our "
               f"E_ex = F/(k d). The paper's threshold 0.0087 corresponds to ours × {scale_min:.2f}; the paper's "
@@ -454,10 +454,13 @@ def write_report(report: Report, path: Path | None = None) -> Path:
     return path
 
 
-def reproduce(out: str | Path = "reproduction", fast: bool = False,
-              progress: Callable[[int, int, str], None] | None = None, report_path: str | Path | None = None) -> Report:
+def reproduce(out: str | Path = "reproduction", fast: bool = False, progress=None,
+              report_path: str | Path | None = None, cancel: CancelToken | None = None) -> Report:
     """Regenerate every figure into ``out`` and write the report (``out/REPORT.md`` unless ``report_path``);
-    return the :class:`Report`."""
+    return the :class:`Report`. ``progress``: a callable ``(done, total, message)`` or a
+    :class:`~slosh_core.progress.Progress` meter, one step per stage; ``cancel``: a
+    :class:`~slosh_core.progress.CancelToken`, checked between stages (then
+    :class:`~slosh_core.progress.Cancelled`)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     report = Report(out=out, fast=fast)
@@ -472,13 +475,17 @@ def reproduce(out: str | Path = "reproduction", fast: bool = False,
         ("Fig. 10 bifurcation set and the differences", lambda: differences_section(report, set_section(report, fast),
                                                                                     fast)),
     ]
-    for i, (name, run) in enumerate(stages):
-        if progress:
-            progress(i, len(stages), name)
-        t0 = time.perf_counter()
-        run()
-        report.timings[name] = time.perf_counter() - t0
-    if progress:
-        progress(len(stages), len(stages), "done")
+    meter = as_progress(progress)
+    meter.init(len(stages), stages[0][0])
+    try:
+        for i, (name, run) in enumerate(stages):
+            check_cancel(cancel, f"reproduction cancelled before {name!r}")
+            meter.step(i, len(stages), name)
+            t0 = time.perf_counter()
+            run()
+            report.timings[name] = time.perf_counter() - t0
+        meter.step(len(stages), len(stages), "done")
+    finally:
+        meter.close()
     write_report(report, report_path)
     return report

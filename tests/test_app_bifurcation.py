@@ -18,9 +18,15 @@ from app.session import AppSession
 from app.testing import ImmediateExecutor, ManualClock, ManualExecutor, reset_panel_state
 from app.views.bifurcation import bifurcation_view
 from app.views.response import response_view
-from slosh_core import linear_frequencies
-from slosh_core.bifurcation import bifurcation_points, bifurcation_set
-from slosh_core.sweep import frequency_grid, sweep
+from slosh_core import (
+    BifurcationSetOptions,
+    SweepSettings,
+    bifurcation_points,
+    bifurcation_set,
+    frequency_grid,
+    linear_frequencies,
+    sweep,
+)
 
 SETTINGS = {"nu_from": 0.84, "nu_to": 0.88, "nu_step": 0.01, "t_per": 100.0, "dt": 0.1,
             "E_from": 0.006, "E_to": 0.012, "E_count": 3}
@@ -82,20 +88,22 @@ def test_track_equals_the_swirl_branches_and_the_sweep(session, diagram):
     swirl = session.stability.swirl_source.data
     (sw,) = diagram.swirl_branches
     np.testing.assert_array_equal(swirl["nu"], sw.nu_x)
-    r2_stable, r2_unstable = split_by_stability(sw.r2, sw.stable)
+    r2_stable, r2_unstable = split_by_stability(sw.radii["q2"], sw.stable)
     np.testing.assert_array_equal(swirl["r2_stable"], r2_stable)
     np.testing.assert_array_equal(swirl["r2_unstable"], r2_unstable)
     np.testing.assert_array_equal(swirl["mu"], sw.max_multiplier)
-    runs = sweep(session.state.system_params(), frequency_grid(0.84, 0.88, 0.01), t_per=100.0, dt=0.1, cache=False)
+    runs = sweep(session.state.system_params(), frequency_grid(0.84, 0.88, 0.01), SweepSettings(t_per=100.0, dt=0.1),
+                 cache=False)
     track = session.stability.track_source.data
-    np.testing.assert_array_equal(track["r2_up"], runs["up"].r2)
-    np.testing.assert_array_equal(track["r5_down"], runs["down"].r5[::-1])
+    np.testing.assert_array_equal(track["r2_up"], runs["up"].radii["q2"])
+    np.testing.assert_array_equal(track["r5_down"], runs["down"].radii["q5"][::-1])
 
 
 def test_set_equals_bifurcation_set(session):
     session.show_view("Bifurcation")
     params = session.state.system_params()
-    found = bifurcation_set(params.replace(nu_x=0.84, E_ex=0.006), 0.006, 0.012, 3, nu_from=0.84, nu_to=0.88)
+    found = bifurcation_set(params.replace(nu_x=0.84, E_ex=0.006),
+                            BifurcationSetOptions(0.006, 0.012, 3, nu_from=0.84, nu_to=0.88))
     region = session.stability.region_source.data
     intervals = [iv for ivs in found.intervals for iv in ivs]
     assert intervals, "the test band should cross the unstable region"
@@ -173,7 +181,7 @@ def test_bad_input_shows_slosh_cores_message(session):
     session.state.E_ex = 0.01
     session.analysis.E_to = 0.005  # below E_from
     with pytest.raises(ValueError) as core:
-        bifurcation_set(session.state.system_params(), 0.006, 0.005, 3)
+        bifurcation_set(session.state.system_params(), BifurcationSetOptions(0.006, 0.005, 3))
     assert session.stability.message == str(core.value)
 
 

@@ -20,7 +20,7 @@ from bokeh.events import Tap
 from panel.io.location import Location
 
 import app.jobs as app_jobs
-import slosh_core.sweep as core_sweep
+import slosh_core.sweeps.runner as core_sweep
 from app.analyses import STABILITY_RESULTS, SweepRequest, comparison_cases
 from app.main import build_page
 from app.runner import run_inline
@@ -29,7 +29,8 @@ from app.testing import ImmediateExecutor, ManualClock, ManualExecutor, reset_pa
 from app.views.response import response_view
 from slosh_core import Cancelled, preset, simulate, sweep_many
 from slosh_core.cache import Cache
-from slosh_core.sweep import SweepSettings, frequency_grid, sweep
+from slosh_core.paper import fig11_params
+from slosh_core.sweeps import SweepSettings, frequency_grid, sweep
 
 SMALL = {"nu_from": 0.84, "nu_to": 0.88, "nu_step": 0.01, "t_per": 100.0, "dt": 0.1}
 
@@ -64,7 +65,7 @@ def session():
 def expected_sweeps(params, settings=SMALL):
     """Return what slosh_core computes for ``params`` over the settings' grid, without any cache."""
     grid = frequency_grid(settings["nu_from"], settings["nu_to"], settings["nu_step"])
-    return sweep(params, grid, t_per=settings["t_per"], dt=settings["dt"], cache=False)
+    return sweep(params, grid, SweepSettings(t_per=settings["t_per"], dt=settings["dt"]), cache=False)
 
 
 def assert_curves_are(study, row, results):
@@ -78,7 +79,7 @@ def assert_curves_are(study, row, results):
         np.testing.assert_array_equal(lines[f"{name}_up"][row], up.amplitude[name])
         np.testing.assert_array_equal(lines[f"{name}_down"][row], down.amplitude[name][::-1])
         np.testing.assert_array_equal(points[f"{name}_up"][rows], up.amplitude[name])
-    np.testing.assert_array_equal(lines["r2_down"][row], down.r2[::-1])
+    np.testing.assert_array_equal(lines["r2_down"][row], down.radii["q2"][::-1])
     swirl = ["planar" if p else "swirling" for p in up.planar]
     assert points["motion_up"][rows] == swirl
 
@@ -239,8 +240,8 @@ def test_fig11_comparison_sweeps_the_papers_four_cases():
     s.show_view("Response")
     s.response.compare = "fig11"
     outcome = s.response.job.result
-    assert [c.params for c in outcome.request.cases] == [p.replace(nu_x=0.8) for p in core_sweep.fig11_params()]
-    expected = sweep_many(core_sweep.fig11_params(), frequency_grid(0.8, 0.9, 0.05), t_per=50.0, dt=0.5, cache=False)
+    assert [c.params for c in outcome.request.cases] == [p.replace(nu_x=0.8) for p in fig11_params()]
+    expected = sweep_many(fig11_params(), frequency_grid(0.8, 0.9, 0.05), SweepSettings(t_per=50.0, dt=0.5), cache=False)
     for row, results in enumerate(expected):
         assert_curves_are(s.response, row, results)
     assert s.response.lines_source.data["case"][0] == "no baffle, ζ_x = 0.098 (current)"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from slosh_core import preset
-from slosh_core.bifurcation import bifurcation_points, bifurcation_set
+from slosh_core.bifurcation import BifurcationSetOptions, bifurcation_points, bifurcation_set
 from slosh_core.cli import main
 from slosh_core.engine import coefficient_matrix, integrate_lanes, with_frequency
 from slosh_core.periodic import periodic_orbit
@@ -56,7 +56,7 @@ def test_system_a_pitchforks_intervals_and_swirl(diagram_a):
     # one swirl branch joins the two pitchforks; it folds beyond the upper one: hysteresis there
     (sw,) = d.swirl_branches
     assert sw.end == "reconnected" and sw.end_nu == pytest.approx(hi.nu_x, abs=1e-9)
-    assert sw.r2.max() > 0.2 and np.all(sw.r2 > 0) and np.all(sw.r5 > 0)
+    assert sw.radii["q2"].max() > 0.2 and np.all(sw.radii["q2"] > 0) and np.all(sw.radii["q5"] > 0)
     folds = [p.nu_x for p in sw.points if p.kind == "fold"]
     assert max(folds) > hi.nu_x + 1e-3
     (hyst,) = d.hysteresis_intervals
@@ -89,7 +89,8 @@ def test_floquet_interval_and_hysteresis_agree_with_brute_force_sweeps(diagram_a
     k = int(np.argmin(np.abs(down - 1.02)))
     j = int(np.argmin(np.abs(sw.nu_x - 1.02) + 10 * (~sw.stable)))
     assert r2[1, k] == pytest.approx(np.interp(1.02, np.sort(sw.nu_x[j - 2:j + 3]),
-                                               sw.r2[j - 2:j + 3][np.argsort(sw.nu_x[j - 2:j + 3])]), abs=2e-3)
+                                               sw.radii["q2"][j - 2:j + 3][np.argsort(sw.nu_x[j - 2:j + 3])]),
+                                     abs=2e-3)
 
 
 def test_located_frequency_converges_with_steps_per_period():
@@ -104,7 +105,8 @@ def test_bifurcation_set_matches_the_single_amplitude_diagrams_and_finds_e_min()
     p = preset("A")
     E = (0.0035, 0.0065, 0.0095)
     seen = []
-    s = bifurcation_set(p, E[0], E[-1], 3, nu_from=0.84, nu_to=1.04, progress=lambda *a: seen.append(a))
+    s = bifurcation_set(p, BifurcationSetOptions(E[0], E[-1], 3, nu_from=0.84, nu_to=1.04),
+                        progress=lambda *a: seen.append(a))
     assert seen[-1][0] == seen[-1][1] and all(a[0] <= a[1] for a in seen)
     assert s.intervals[0] == () and np.isnan(s.nu_lo[0])
     for k in (1, 2):
@@ -135,13 +137,13 @@ def test_cancel_and_bad_input():
         bifurcation_points(preset("A", E_ex=0.01), 0.8, 1.05, progress=progress, cancel=token)
     token.cancelled = True
     with pytest.raises(Cancelled):
-        bifurcation_set(preset("A"), 0.005, 0.01, 3, cancel=token)
+        bifurcation_set(preset("A"), BifurcationSetOptions(0.005, 0.01, 3), cancel=token)
     with pytest.raises(ValueError, match="nu_to"):
         bifurcation_points(preset("A"), 1.0, 0.9)
     with pytest.raises(ValueError, match="E_ex"):
         bifurcation_points(preset("A", E_ex=0.0), 0.8, 0.9)
     with pytest.raises(ValueError, match="n = 1"):
-        bifurcation_set(preset("A"), 0.005, 0.01, 1)
+        BifurcationSetOptions(0.005, 0.01, 1)
 
 
 def test_cli_json(capsys, tmp_path):

@@ -8,14 +8,16 @@ import numpy as np
 import pytest
 
 import slosh_core
-import slosh_core.sweep as sweep_mod
+import slosh_core.sweeps.algorithm as sweep_mod
 from slosh_core import preset
 from slosh_core.cache import Cache, decode, encode, resolve_cache
 from slosh_core.jobs import Cancelled, CancelToken
-from slosh_core.sweep import sweep
+from slosh_core.sweeps import SweepSettings, sweep
 
 GRID = [0.80, 0.84, 0.88, 0.92]
 KW = dict(t_per=40.0, dt=0.1)
+BOTH = SweepSettings(**KW)
+UP = BOTH.replace(direction="up")
 
 
 @pytest.fixture
@@ -37,7 +39,7 @@ def _same(a, b):
     for d in a:
         for name in a[d].amplitude:
             np.testing.assert_array_equal(a[d].amplitude[name], b[d].amplitude[name])
-        np.testing.assert_array_equal(a[d].r2, b[d].r2)
+        np.testing.assert_array_equal(a[d].radii["q2"], b[d].radii["q2"])
         np.testing.assert_array_equal(a[d].planar, b[d].planar)
         np.testing.assert_array_equal(a[d].final_state, b[d].final_state)
 
@@ -48,22 +50,22 @@ def _keys(cache, prefix="sweep/"):
 
 def test_repeat_comes_from_the_cache_without_recomputing(tmp_path, counter):
     cache = Cache(tmp_path)
-    first = sweep(preset("A"), GRID, "both", cache=cache, **KW)
+    first = sweep(preset("A"), GRID, BOTH, cache=cache)
     assert counter["lane_frequencies"] == 2 * len(GRID)
     assert len(_keys(cache)) == 2 and not _keys(cache, "partial/") and not _keys(cache, "lease/")
-    again = sweep(preset("A"), GRID, "both", cache=Cache(tmp_path), **KW)
+    again = sweep(preset("A"), GRID, BOTH, cache=Cache(tmp_path))
     assert counter["lane_frequencies"] == 2 * len(GRID)
     _same(first, again)
     # only the missing direction of a partly cached request is computed
-    sweep(preset("A"), GRID, "up", cache=cache, **KW)
+    sweep(preset("A"), GRID, UP, cache=cache)
     assert counter["lane_frequencies"] == 2 * len(GRID)
 
 
 def test_key_covers_parameters_settings_grid_and_model_version(tmp_path, counter, monkeypatch):
     cache = Cache(tmp_path)
-    sweep(preset("A"), GRID, "up", cache=cache, **KW)
+    sweep(preset("A"), GRID, UP, cache=cache)
     n = counter["lane_frequencies"]
-    sweep(preset("A", nu_x=0.5), GRID, "up", cache=cache, **KW)  # ν_x is set by the grid: same sweep
+    sweep(preset("A", nu_x=0.5), GRID, UP, cache=cache)  # ν_x is set by the grid: same sweep
     assert counter["lane_frequencies"] == n
     variants = [
         (preset("A", E_ex=0.011), GRID, KW),
@@ -75,18 +77,18 @@ def test_key_covers_parameters_settings_grid_and_model_version(tmp_path, counter
     ]
     for p, grid, kw in variants:
         before = counter["lane_frequencies"]
-        sweep(p, grid, "up", cache=cache, **kw)
+        sweep(p, grid, SweepSettings(direction="up", **kw), cache=cache)
         assert counter["lane_frequencies"] == before + len(grid)
     monkeypatch.setattr(slosh_core, "MODEL_VERSION", slosh_core.MODEL_VERSION + "-next")
     before = counter["lane_frequencies"]
-    sweep(preset("A"), GRID, "up", cache=cache, **KW)
+    sweep(preset("A"), GRID, UP, cache=cache)
     assert counter["lane_frequencies"] == before + len(GRID)
 
 
 @pytest.mark.parametrize("damage", ["garbage", "truncated", "pickle", "other_key", "bad_shape"])
 def test_corrupt_entry_is_recomputed_not_a_crash(tmp_path, counter, damage):
     cache = Cache(tmp_path)
-    first = sweep(preset("A"), GRID, "up", cache=cache, **KW)
+    first = sweep(preset("A"), GRID, UP, cache=cache)
     (key,) = _keys(cache)
     blob = cache.raw().get(key)
     bad = {
@@ -98,7 +100,7 @@ def test_corrupt_entry_is_recomputed_not_a_crash(tmp_path, counter, damage):
     }[damage]
     cache.raw().set(key, bad)
     n = counter["lane_frequencies"]
-    again = sweep(preset("A"), GRID, "up", cache=cache, **KW)
+    again = sweep(preset("A"), GRID, UP, cache=cache)
     assert counter["lane_frequencies"] == n + len(GRID)
     _same(first, again)
     assert cache.get(key) is not None  # the recomputed entry replaced the damaged one
@@ -124,7 +126,7 @@ def test_concurrent_requests_in_one_process_compute_once(tmp_path, counter, monk
             start.wait()
             if i == 1:
                 time.sleep(0.05)  # let the first request claim the lanes
-            results[i] = sweep(preset("A"), GRID, "both", cache=cache, **KW)
+            results[i] = sweep(preset("A"), GRID, BOTH, cache=cache)
         except Exception as exc:  # noqa: BLE001 - reported below
             errors.append(exc)
 
@@ -140,9 +142,10 @@ def test_concurrent_requests_in_one_process_compute_once(tmp_path, counter, monk
 
 
 def _request_in_process(directory, queue):
-    import slosh_core.sweep as sm
-    from slosh_core import preset
+    import slosh_core.sweeps.algorithm as sm
+    from slosh_core import preset, sweep
     from slosh_core.cache import Cache
+    from slosh_core.sweeps import SweepSettings
 
     n = {"lane_frequencies": 0}
     real = sm.integrate_lanes
@@ -153,7 +156,7 @@ def _request_in_process(directory, queue):
         return real(params, y0, *args, **kwargs)
 
     sm.integrate_lanes = counted
-    res = sm.sweep(preset("A"), GRID, "both", cache=Cache(directory), **KW)
+    res = sweep(preset("A"), GRID, SweepSettings(**KW), cache=Cache(directory))
     queue.put((n["lane_frequencies"], res["up"].amplitude["q1"].tolist()))
 
 
@@ -173,13 +176,13 @@ def test_concurrent_requests_in_two_processes_compute_once(tmp_path):
 def test_a_dead_owner_s_lease_expires_and_a_waiter_takes_over(tmp_path, counter):
     cache = Cache(tmp_path, lease=0.5)
     probe = Cache(tmp_path)
-    sweep(preset("A"), GRID, "up", cache=probe, **KW)  # learn the key, then forget the result
+    sweep(preset("A"), GRID, UP, cache=probe)  # learn the key, then forget the result
     (key,) = _keys(probe)
     probe.clear()
     cache.raw().add("lease/" + key, "some-host:999999:dead", expire=0.5)
     n = counter["lane_frequencies"]
     t0 = time.perf_counter()
-    res = sweep(preset("A"), GRID, "up", cache=cache, **KW)
+    res = sweep(preset("A"), GRID, UP, cache=cache)
     assert time.perf_counter() - t0 >= 0.3  # it waited for the lease to expire …
     assert counter["lane_frequencies"] == n + len(GRID) and res["up"].ok.all()  # … then computed it
 
@@ -196,13 +199,13 @@ def test_cancel_keeps_finished_frequencies_and_the_next_call_resumes(tmp_path, c
 
     grid = [0.80, 0.82, 0.84, 0.86, 0.88, 0.90]
     with pytest.raises(Cancelled):
-        sweep(preset("A"), grid, "both", cache=cache, progress=progress, cancel=token, chunk=2, **KW)
+        sweep(preset("A"), grid, BOTH, cache=cache, progress=progress, cancel=token, chunk=2)
     assert counter["lane_frequencies"] == 4
     assert len(_keys(cache, "partial/")) == 2 and not _keys(cache, "sweep/") and not _keys(cache, "lease/")
-    resumed = sweep(preset("A"), grid, "both", cache=cache, chunk=2, **KW)
+    resumed = sweep(preset("A"), grid, BOTH, cache=cache, chunk=2)
     assert counter["lane_frequencies"] == 4 + 2 * (len(grid) - 2)  # only the unfinished frequencies ran
     assert not _keys(cache, "partial/") and len(_keys(cache, "sweep/")) == 2
-    _same(resumed, sweep(preset("A"), grid, "both", cache=False, **KW))  # bit-identical to an uninterrupted run
+    _same(resumed, sweep(preset("A"), grid, BOTH, cache=False))  # bit-identical to an uninterrupted run
 
 
 def test_cache_false_writes_nothing_and_env_sets_the_default_location(tmp_path, monkeypatch):
@@ -210,9 +213,9 @@ def test_cache_false_writes_nothing_and_env_sets_the_default_location(tmp_path, 
     assert resolve_cache(False) is None
     store = resolve_cache(None)
     assert store.directory == tmp_path / "env"
-    sweep(preset("A"), GRID[:2], "up", cache=False, **KW)
+    sweep(preset("A"), GRID[:2], UP, cache=False)
     assert not _keys(store)
-    sweep(preset("A"), GRID[:2], "up", **KW)
+    sweep(preset("A"), GRID[:2], UP)
     assert len(_keys(store)) == 1
     explicit = resolve_cache(None, cache_dir=tmp_path / "flag")
     assert explicit.directory == tmp_path / "flag"
@@ -224,9 +227,9 @@ def test_a_cache_that_cannot_store_warns_and_the_sweep_still_returns(tmp_path, m
 
     monkeypatch.setattr(Cache, "put_many", broken)
     with pytest.warns(RuntimeWarning, match="could not store"):
-        res = sweep(preset("A"), GRID, "up", cache=Cache(tmp_path), **KW)
+        res = sweep(preset("A"), GRID, UP, cache=Cache(tmp_path))
     assert res["up"].ok.all()
     not_a_dir = tmp_path / "file"
     not_a_dir.write_text("x")
     with pytest.raises(ValueError, match="cache_dir"):
-        sweep(preset("A"), GRID, "up", cache_dir=not_a_dir, **KW)
+        sweep(preset("A"), GRID, UP, cache_dir=not_a_dir)

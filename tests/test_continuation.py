@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from slosh_core import preset
-from slosh_core.bifurcation import _special
+from slosh_core.bifurcation.diagram import special_points
 from slosh_core.continuation import Continuation, ContinuationOptions, branch_switch, classify
 from slosh_core.periodic import PeriodMap, newton
 from slosh_core.progress import Cancelled
@@ -22,7 +22,7 @@ def folded():
         c = Continuation(pm, planar=True, par="nu", fixed=0.01)
         pts = c.run(c.start(None, a, direction=direction), min(a, b), max(a, b))
         assert c.end_reason == "range" and pts[-1].nu_x == pytest.approx(b, abs=1e-12)
-        out[name] = (c, pts, _special(c, pts, "planar"))
+        out[name] = (c, pts, special_points(c, pts, "planar"))
     return pm, out
 
 
@@ -74,7 +74,7 @@ def test_branch_switching_leaves_the_planar_subspace_along_the_critical_eigenvec
     pm = PeriodMap(p)
     c = Continuation(pm, planar=True, par="nu", fixed=0.01)
     pts = c.run(c.start(None, 0.85), 0.85, 0.87)
-    (sp,) = [s for s in _special(c, pts, "planar") if s.kind == "pitchfork"]
+    (sp,) = [s for s in special_points(c, pts, "planar") if s.kind == "pitchfork"]
     full, first, e = branch_switch(c, sp.point)
     eps = c.options.switch_amplitude
     assert e[pm.planar].tolist() == [0.0] * pm.planar.size
@@ -94,8 +94,8 @@ def test_cancel_token_stops_a_continuation():
     first = c.start(None, 0.8)
     seen = []
 
-    def progress(p):
-        seen.append(p)
+    def progress(done, total, message):
+        seen.append(done)
         token.cancelled = len(seen) >= 3
 
     with pytest.raises(Cancelled, match="cancel"):

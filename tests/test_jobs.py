@@ -22,10 +22,12 @@ from slosh_core.jobs import (
     run_round,
     split,
 )
-from slosh_core.sweep import sweep_many
+from slosh_core.sweeps import SweepSettings, sweep_many
 
 GRID = [0.80, 0.86, 0.92]
-KW = dict(t_per=40.0, dt=0.1, cache=False)
+KW = dict(cache=False)
+BOTH = SweepSettings(t_per=40.0, dt=0.1)
+UP = BOTH.replace(direction="up")
 
 
 def _params():
@@ -38,7 +40,7 @@ def _rows(results):
 
 @pytest.fixture(scope="module")
 def local_rows():
-    return _rows(sweep_many(_params(), GRID, "both", executor="threads", **KW))
+    return _rows(sweep_many(_params(), GRID, BOTH, executor="threads", **KW))
 
 
 def test_cancel_token_is_thread_safe_and_stays_cancelled():
@@ -76,10 +78,10 @@ def test_progress_adapters_and_a_sweep_reports_monotonic_progress_to_the_total()
     assert as_progress(meter) is meter
     with pytest.raises(TypeError):
         as_progress(42)
-    sweep_many([preset("A")], GRID, "both", progress=lambda d, t, m: seen.append((d, t)), chunk=1, **KW)
+    sweep_many([preset("A")], GRID, BOTH, progress=lambda d, t, m: seen.append((d, t)), chunk=1, **KW)
     done = [d for d, _ in seen]
     assert done[0] == 0 and done == sorted(done) and done[-1] == seen[-1][1] == 2 * len(GRID)
-    sweep_many([preset("A")], GRID, "up", progress=meter, chunk=1, **KW)
+    sweep_many([preset("A")], GRID, UP, progress=meter, chunk=1, **KW)
     assert meter.calls[0] == ("init", 3) and meter.calls[-1] == ("close",) and ("step", 3) in meter.calls
 
 
@@ -91,7 +93,7 @@ def test_split_gives_contiguous_nonempty_parts():
 def test_process_pool_gives_the_same_rows_as_threads(local_rows):
     ex = ProcessExecutor(workers=2)
     try:
-        assert _rows(sweep_many(_params(), GRID, "both", executor=ex, **KW)) == local_rows
+        assert _rows(sweep_many(_params(), GRID, BOTH, executor=ex, **KW)) == local_rows
     finally:
         ex.close()
 
@@ -136,7 +138,7 @@ def dask_cluster():
 
 
 def test_dask_cluster_gives_the_same_rows_as_the_local_path(dask_cluster, local_rows):
-    rows = _rows(sweep_many(_params(), GRID, "both", scheduler=dask_cluster.scheduler_address, **KW))
+    rows = _rows(sweep_many(_params(), GRID, BOTH, scheduler=dask_cluster.scheduler_address, **KW))
     assert rows == local_rows
 
 
@@ -159,5 +161,5 @@ def test_an_unreachable_scheduler_is_a_clear_error():
 
 
 def test_results_are_numpy_arrays_of_the_grid_length(local_rows):
-    res = sweep_many(_params()[:1], GRID, "up", **KW)[0]["up"]
-    assert isinstance(res.r2, np.ndarray) and res.r2.shape == (3,) and len(local_rows[0]["up"]) == 3
+    res = sweep_many(_params()[:1], GRID, UP, **KW)[0]["up"]
+    assert isinstance(res.radii["q2"], np.ndarray) and res.radii["q2"].shape == (3,) and len(local_rows[0]["up"]) == 3

@@ -117,8 +117,7 @@ def test_bad_inputs_name_the_problem():
 
 
 def test_cancelled_stability_is_a_cancelled_job():
-    from slosh_core import Cancelled, CancelToken, preset
-    from slosh_core.bifurcation import bifurcation_points
+    from slosh_core import Cancelled, CancelToken, bifurcation_points, preset
 
     token = CancelToken()
     token.cancel()

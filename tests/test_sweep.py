@@ -8,10 +8,11 @@ import pytest
 
 from slosh_core import preset, simulate
 from slosh_core.cli import main
-from slosh_core.sweep import (
+from slosh_core.paper import fig11_params
+from slosh_core.sweeps import (
     SKIPPED,
     SweepResults,
-    fig11_params,
+    SweepSettings,
     frequency_grid,
     sweep,
     sweep_many,
@@ -46,7 +47,7 @@ def _chain(p, grid, t_per, dt, seed, tail_fraction, phase):
 def test_rows_equal_an_independent_chain_of_simulate_calls(phase):
     p = preset("A")
     grid = [0.84, 0.86, 0.88]
-    res = sweep(p, grid, "both", t_per=60.0, dt=0.1, seed=1e-3, tail_fraction=0.2, phase=phase, cache=False)
+    res = sweep(p, grid, SweepSettings(t_per=60.0, dt=0.1, seed=1e-3, tail_fraction=0.2, phase=phase), cache=False)
     assert isinstance(res, SweepResults) and list(res) == ["up", "down"]
     for direction, order in (("up", grid), ("down", grid[::-1])):
         expected, y_end, t_end = _chain(p, order, 60.0, 0.1, 1e-3, 0.2, phase)
@@ -61,7 +62,7 @@ def test_rows_equal_an_independent_chain_of_simulate_calls(phase):
 
 
 def test_rows_have_the_documented_keys_and_arrays_are_read_only():
-    res = sweep(preset("A"), [0.8, 0.85], "up", t_per=20.0, dt=0.1, cache=False)["up"]
+    res = sweep(preset("A"), [0.8, 0.85], SweepSettings(direction="up", t_per=20.0, dt=0.1), cache=False)["up"]
     rows = res.rows()
     assert list(rows[0]) == ["nu_x", *NAMES, "eta", "r2", "r5", "planar", "stopped"]
     assert set(res.amplitude) == {*NAMES, "eta"}
@@ -72,7 +73,7 @@ def test_rows_have_the_documented_keys_and_arrays_are_read_only():
 def test_up_and_down_differ_for_system_b_without_baffle_and_the_baffle_removes_it():
     """Hysteresis: sweeping down keeps the nonplanar branch over 0.80–0.84 where sweeping up stays planar."""
     grid = frequency_grid(0.79, 0.87, 0.01)
-    plain, baffled = sweep_many([preset("B"), preset("B", baffle=True)], grid, "both", t_per=2500.0, dt=0.5,
+    plain, baffled = sweep_many([preset("B"), preset("B", baffle=True)], grid, SweepSettings(t_per=2500.0, dt=0.5),
                                 cache=False)
     up, down = plain["up"], plain["down"]
     band = (grid >= 0.80 - 1e-9) & (grid <= 0.84 + 1e-9)
@@ -94,19 +95,19 @@ def test_up_and_down_differ_for_system_b_without_baffle_and_the_baffle_removes_i
 def test_reseed_lets_the_nonplanar_instability_appear():
     """System A, E_ex = 0.010: planar at ν_x = 0.80, nonplanar at 0.90 — but only with the re-seed."""
     p = preset("A", E_ex=0.010)
-    seeded = sweep(p, [0.80, 0.90], "up", t_per=500.0, dt=0.1, cache=False)["up"]
+    seeded = sweep(p, [0.80, 0.90], SweepSettings(direction="up", t_per=500.0, dt=0.1), cache=False)["up"]
     assert seeded.planar.tolist() == [True, False]
-    assert seeded.amplitude["q2"][0] < 1e-8 and seeded.r2[1] > 0.1 and seeded.r5[1] > 0.01
-    exact = sweep(p, [0.80, 0.90], "up", t_per=500.0, dt=0.1, seed=0.0, cache=False)["up"]
-    assert exact.planar.all() and np.all(exact.amplitude["q2"] == 0.0) and np.all(exact.r5 == 0.0)
+    assert seeded.amplitude["q2"][0] < 1e-8 and seeded.radii["q2"][1] > 0.1 and seeded.radii["q5"][1] > 0.01
+    exact = sweep(p, [0.80, 0.90], SweepSettings(direction="up", t_per=500.0, dt=0.1, seed=0.0), cache=False)["up"]
+    assert exact.planar.all() and np.all(exact.amplitude["q2"] == 0.0) and np.all(exact.radii["q5"] == 0.0)
 
 
 def test_batched_lanes_equal_separate_sweeps():
     a, b = preset("A", E_ex=0.004), preset("B", baffle=True)
-    kw = dict(t_per=30.0, dt=0.1, cache=False)
-    both = sweep_many([a, b], [0.7, 0.9], "both", **kw)
+    settings = SweepSettings(t_per=30.0, dt=0.1)
+    both = sweep_many([a, b], [0.7, 0.9], settings, cache=False)
     for p, res in zip([a, b], both):
-        alone = sweep(p, [0.7, 0.9], "both", **kw)
+        alone = sweep(p, [0.7, 0.9], settings, cache=False)
         for d in ("up", "down"):
             for name in (*NAMES, "eta"):
                 np.testing.assert_array_equal(res[d].amplitude[name], alone[d].amplitude[name])
@@ -114,7 +115,7 @@ def test_batched_lanes_equal_separate_sweeps():
 
 def test_six_and_seven_dof_lanes_run_in_one_call_and_agree_where_the_motion_is_planar():
     six, seven = preset("A"), preset("A", y_free=True)
-    r6, r7 = sweep_many([six, seven], [0.70, 0.80], "up", t_per=300.0, dt=0.1, cache=False)
+    r6, r7 = sweep_many([six, seven], [0.70, 0.80], SweepSettings(direction="up", t_per=300.0, dt=0.1), cache=False)
     assert "Y" not in r6["up"].amplitude and list(r7["up"].amplitude)[:3] == ["X", "Y", "q1"]
     assert r7["up"].planar.all() and r7["up"].amplitude["Y"][-1] < 1e-6
     for name in ("X", "q1", "q3", "q4", "eta"):
@@ -125,8 +126,8 @@ def test_six_and_seven_dof_lanes_run_in_one_call_and_agree_where_the_motion_is_p
 def test_a_stopped_lane_is_reported_per_frequency_and_others_go_on(on_stop):
     grid = [0.6, 0.84, 1.2]
     strong, weak = preset("A"), preset("A", E_ex=0.001)
-    res = sweep_many([strong, weak], grid, "up", t_per=300.0, dt=0.1, amplitude_bound=0.1, on_stop=on_stop,
-                     cache=False)
+    settings = SweepSettings(direction="up", t_per=300.0, dt=0.1, amplitude_bound=0.1, on_stop=on_stop)
+    res = sweep_many([strong, weak], grid, settings, cache=False)
     s, w = res[0]["up"], res[1]["up"]
     assert w.stopped is None and w.ok.all()
     assert s.status[0] == 0 and s.status[1] == 3
@@ -154,7 +155,7 @@ def test_bad_arguments_name_the_parameter():
         (dict(nu_grid=[0.8], phase="random"), "phase"),
     ]:
         with pytest.raises(ValueError, match=fragment):
-            sweep(p, cache=False, **kwargs)
+            sweep(p, kwargs.pop("nu_grid"), SweepSettings(**kwargs), cache=False)
     with pytest.raises(ValueError, match="nu_step"):
         frequency_grid(0.5, 1.3, 0.0)
     np.testing.assert_array_equal(frequency_grid(0.5, 0.53, 0.01), [0.5, 0.51, 0.52, 0.53])
