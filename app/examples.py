@@ -8,9 +8,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from slosh_core.paper import E_EX, EXAMPLE_SEEDS, LARGE_DAMPER, SMALL_DAMPER
+
 from .state import INITIAL_FIELDS, AppState
 
-SEEDS = {"init_q2": 0.01, "init_q5": 0.001}
+SEEDS = {f"init_{name}": value for name, value in EXAMPLE_SEEDS.items()}
 """The paper's small nonplanar seeds; the other coordinates start at rest."""
 
 _REST = dict.fromkeys(INITIAL_FIELDS, 0.0)
@@ -27,12 +29,12 @@ class GuidedExample:
 
 
 def _system_a(nu_x: float, initial: dict) -> dict:
-    return {"nu_x": nu_x, "E_ex": 0.010, "baffle": False, "truncation": "nm", "dt": 0.1, "t_end": 600,
+    return {"nu_x": nu_x, "E_ex": E_EX, "baffle": False, "truncation": "nm", "dt": 0.1, "t_end": 600,
             **_REST, **initial}
 
 
 def _system_b(nu_x: float, baffle: bool, zeta_x: float) -> dict:
-    return {"nu_x": nu_x, "E_ex": 0.010, "baffle": baffle, "zeta_x": zeta_x, "truncation": "nm", "dt": 0.5,
+    return {"nu_x": nu_x, "E_ex": E_EX, "baffle": baffle, "zeta_x": zeta_x, "truncation": "nm", "dt": 0.5,
             "t_end": 2500, **_REST, **SEEDS}
 
 
@@ -50,22 +52,22 @@ EXAMPLES: tuple[GuidedExample, ...] = (
         "Without a seed q2 and q5 stay exactly zero: the planar solution still exists at 0.90, but it is "
         "unstable, as example 2 shows."),
     GuidedExample(
-        "Fig. 11: B at ν_x = 0.85 ≈ ν1, no baffle", "B", _system_b(0.85, False, 0.098),
+        "Fig. 11: B at ν_x = 0.85 ≈ ν1, no baffle", "B", _system_b(0.85, False, SMALL_DAMPER),
         "X nearly stands still, the liquid acting as a tuned absorber, while the sloshing is large and "
         "turns nonplanar (q2 grows). Compare the tail maxima with the next example."),
     GuidedExample(
-        "Fig. 11: B at ν_x = 0.85, with baffle", "B", _system_b(0.85, True, 0.098),
+        "Fig. 11: B at ν_x = 0.85, with baffle", "B", _system_b(0.85, True, SMALL_DAMPER),
         "The baffle suppresses the nonplanar sloshing, yet X grows: near the sloshing frequency the baffle's "
         "damping acts on the structure like negative damping. This is the paper's damping osmosis."),
     GuidedExample(
-        "Fig. 11: B at ν_x = 0.66 ≈ ν_a, no baffle", "B", _system_b(0.66, False, 0.098),
+        "Fig. 11: B at ν_x = 0.66 ≈ ν_a, no baffle", "B", _system_b(0.66, False, SMALL_DAMPER),
         "Near the lower coupled frequency the structure and the liquid move together with large amplitude."),
     GuidedExample(
-        "Fig. 11: B at ν_x = 0.66, with baffle", "B", _system_b(0.66, True, 0.098),
+        "Fig. 11: B at ν_x = 0.66, with baffle", "B", _system_b(0.66, True, SMALL_DAMPER),
         "Here the baffle lowers X as well: away from the sloshing frequency its damping passes through the "
         "liquid to the structure."),
     GuidedExample(
-        "Fig. 11: B at ν_x = 0.66, large damper ζ_x = 0.15", "B", _system_b(0.66, False, 0.15),
+        "Fig. 11: B at ν_x = 0.66, large damper ζ_x = 0.15", "B", _system_b(0.66, False, LARGE_DAMPER),
         "Compared with the small damper, both X and the sloshing are lower: the structure's damping "
         "permeates through the liquid."),
 )

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import panel as pn
 
+from slosh_core import paper
+
 from ..examples import EXAMPLES, GuidedExample, apply_example
 from ..session import AppSession
 
@@ -25,7 +27,7 @@ EQUATIONS = (
      r"\sqrt{\eta_{max}/d}$$"),
 )
 
-PHYSICS = """
+PHYSICS = f"""
 ### Planar and swirling sloshing
 The tank is pushed along *x* only, and the structure couples to the liquid through the planar primary mode
 q1 (ψ1 = J1 cos θ) alone. So a **planar** motion, with the nonplanar modes q2 (J1 sin θ) and q5 (J2 sin 2θ)
@@ -36,9 +38,10 @@ starts to travel around the wall: **swirling** (nonplanar) sloshing, although no
 As ν_x passes a critical value the planar motion loses stability and the (q2, dq2/dt) portrait changes from a
 focus at the origin into a limit cycle. The primary (q2) and secondary (q5) nonplanar modes bifurcate at
 the *same* parameter value, because they share one critical eigenvector; the paper calls this synchronous.
-It reports, for system A at E_ex = 0.010, a supercritical bifurcation at ν_x = 0.8875 and a subcritical
-one at 0.9505, and no nonplanar motion below E_ex ≈ 0.0087. The model here is derived anew from the modal
-integrals, so its band can differ from the paper's.
+It reports, for system A at E_ex = {paper.E_EX:.3f}, a supercritical bifurcation at
+ν_x = {paper.BIFURCATION_POINTS[0]} and a subcritical one at {paper.BIFURCATION_POINTS[1]}, and no nonplanar motion
+below E_ex ≈ {paper.E_MIN}. The model here is derived anew from the modal integrals, so its band can differ from the
+paper's.
 
 ### Damping osmosis
 A damper on the structure lowers the vibration *and* the sloshing: its damping passes through the liquid.
