@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from slosh_core import preset
+from slosh_core import MODE_SETS, preset
 from slosh_core.bifurcation import BifurcationSetOptions, bifurcation_points, bifurcation_set
 from slosh_core.cli import main
 from slosh_core.engine import coefficient_matrix, integrate_lanes, with_frequency
@@ -175,3 +175,21 @@ def test_cli_bad_input_exits_2_with_one_line(capsys, argv, fragment):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert fragment in err and len(err.strip().splitlines()) == 1
+
+
+def test_an_eight_mode_model_gives_its_set_and_the_new_coordinates_of_its_diagram():
+    """MODE_SETS['8'] (q6, q7, q8 added): the bifurcation set runs and stays near the paper's five modes'; the
+    diagram's branches carry amplitudes and radii of the new coordinates, and the track names the new sin mode."""
+    eight = preset("A", modes=MODE_SETS["8"], zeta=(0.0348, 0.0348) + (0.035,) * 6)
+    options = BifurcationSetOptions(0.006, 0.010, 2, nu_from=0.84, nu_to=0.92)
+    s8, s5 = bifurcation_set(eight, options), bifurcation_set(preset("A"), options)
+    assert [len(ivs) for ivs in s8.intervals] == [1, 1]
+    np.testing.assert_allclose(s8.nu_lo, s5.nu_lo, atol=2e-3)
+    d = bifurcation_points(eight.replace(E_ex=0.01), 0.84, 0.88)
+    assert [sp.kind for sp in d.points] == ["pitchfork"]
+    assert set(d.branch.amplitudes) == {"X", *(f"q{i}" for i in range(1, 9)), "eta"}
+    assert np.all(d.branch.amplitudes["q6"] > 0) and np.all(d.branch.amplitudes["q8"] > 0)
+    (sw,) = d.swirl_branches
+    assert sw.track == ("q2", "q5", "q7") and set(sw.radii) == {"X", *(f"q{i}" for i in range(1, 9))}
+    assert np.all(np.isfinite(sw.radii["q7"])) and sw.radii["q2"].max() > 0.1
+    assert {"r2", "r5", "r7"} <= set(d.to_dict()["swirl_branches"][0])

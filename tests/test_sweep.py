@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from slosh_core import preset, simulate
+from slosh_core import MODE_SETS, preset, simulate
 from slosh_core.cli import main
 from slosh_core.paper import fig11_params
 from slosh_core.sweeps import (
@@ -222,3 +222,23 @@ def test_cli_sweep_stopped_rows_are_null_and_exit_3(capsys):
 def test_cli_sweep_bad_value_exits_2_with_one_line(capsys, argv, fragment):
     code, out, err = run(capsys, "sweep", "--no-cache", "--t-per", "1", "--dt", "0.5", *argv)
     assert code == 2 and fragment in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_an_eight_mode_sweep_records_every_coordinate_and_names_the_new_radii():
+    """MODE_SETS['8'] adds (1,2,cos), (1,2,sin), (0,2,cos) as q6, q7, q8: their statistics are recorded and
+    the rows name the radius of the new sin mode r7; the extra modes only correct the paper's five slightly."""
+    modes = MODE_SETS["8"]
+    eight = preset("A", modes=modes, zeta=(0.0348, 0.0348) + (0.035,) * 6)
+    settings = SweepSettings(direction="up", t_per=300.0, dt=0.1)
+    res = sweep(eight, [0.80, 0.90], settings, cache=False)["up"]
+    names = ("X", *(f"q{i}" for i in range(1, 9)))
+    assert tuple(res.amplitude) == (*names, "eta") and res.dof_names == names and res.track == ("q2", "q5", "q7")
+    rows = res.rows()
+    assert list(rows[0]) == ["nu_x", *names, "eta", "r2", "r5", "r7", "planar", "stopped"]
+    for name in ("q6", "q7", "q8"):
+        assert np.all(np.isfinite(res.amplitude[name])) and np.all(np.isfinite(res.radii[name]))
+    assert np.all(res.amplitude["q6"] > 0) and np.all(res.amplitude["q8"] > 0)
+    assert np.all(res.amplitude["q6"] < 0.1 * res.amplitude["q1"])
+    assert res.planar.tolist() == [True, False]  # the band of swirling motion is still there
+    five = sweep(preset("A"), [0.80], settings, cache=False)["up"]
+    assert res.amplitude["q1"][0] == pytest.approx(five.amplitude["q1"][0], rel=1e-2)
