@@ -13,8 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slosh_core import SweepResults
-from slosh_core.bifurcation import BifurcationDiagram, BifurcationSet
+from slosh_core import BifurcationDiagram, BifurcationSet, SweepResults
 
 Columns = dict[str, np.ndarray | list]
 
@@ -44,9 +43,8 @@ def radius_column(name: str) -> str:
 
 def radii(result, names: tuple[str, ...]) -> dict[str, np.ndarray]:
     """Return ``{coordinate: mean polar radius array}`` of those of ``names`` whose radius ``result`` (a sweep
-    result or a swirl branch) holds: its fields named by :func:`radius_column` (``r2``, ``r5``)."""
-    return {name: np.asarray(getattr(result, radius_column(name))) for name in names
-            if hasattr(result, radius_column(name))}
+    result or a swirl branch) holds in its ``radii`` mapping."""
+    return {name: np.asarray(result.radii[name]) for name in names if name in result.radii}
 
 
 def _union(first: tuple[str, ...], second: tuple[str, ...]) -> tuple[str, ...]:

@@ -29,11 +29,10 @@ from app.views.bifurcation import bifurcation_view
 from app.views.controls import advanced
 from app.views.response import response_view
 from app.views.simulation import simulation_view
-from slosh_core import PRESETS, build_model, linear_frequencies, preset, simulate
+from slosh_core import PRESETS, SweepSettings, build_model, frequency_grid, linear_frequencies, preset, simulate, sweep
 from slosh_core.coefficients import coefficients
 from slosh_core.params import BAFFLE_FORMULA_NAMES, DEFAULT_MODES, MODE_SETS, TRUNCATION_NAMES
 from slosh_core.progress import Progress
-from slosh_core.sweep import frequency_grid, sweep
 
 SMALL = {"nu_from": 0.84, "nu_to": 0.88, "nu_step": 0.01, "t_per": 100.0, "dt": 0.1}
 EIGHT = dof_names_of("8")
@@ -245,7 +244,8 @@ def test_the_response_curves_follow_the_mode_set(session):
     assert list(shown.options.values()) == [*dof_names_of(DEFAULT_MODE_SET), "eta"]
     session.state.mode_set = "8"
     assert list(shown.options.values()) == [*EIGHT, "eta"] and shown.options["η(a,0)"] == "eta"
-    expected = sweep(session.state.system_params(), frequency_grid(0.84, 0.88, 0.01), t_per=100.0, dt=0.1, cache=False)
+    expected = sweep(session.state.system_params(), frequency_grid(0.84, 0.88, 0.01), SweepSettings(t_per=100.0, dt=0.1),
+                     cache=False)
     lines = session.response.lines_source.data
     for name in ("q6", "q7", "q8"):
         np.testing.assert_array_equal(lines[f"{name}_up"][0], expected["up"].amplitude[name])

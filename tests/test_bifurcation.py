@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from slosh_core import preset
-from slosh_core.bifurcation import bifurcation_points, bifurcation_set
+from slosh_core import MODE_SETS, preset
+from slosh_core.bifurcation import BifurcationSetOptions, bifurcation_points, bifurcation_set
 from slosh_core.cli import main
 from slosh_core.engine import coefficient_matrix, integrate_lanes, with_frequency
 from slosh_core.periodic import periodic_orbit
@@ -56,7 +56,7 @@ def test_system_a_pitchforks_intervals_and_swirl(diagram_a):
     # one swirl branch joins the two pitchforks; it folds beyond the upper one: hysteresis there
     (sw,) = d.swirl_branches
     assert sw.end == "reconnected" and sw.end_nu == pytest.approx(hi.nu_x, abs=1e-9)
-    assert sw.r2.max() > 0.2 and np.all(sw.r2 > 0) and np.all(sw.r5 > 0)
+    assert sw.radii["q2"].max() > 0.2 and np.all(sw.radii["q2"] > 0) and np.all(sw.radii["q5"] > 0)
     folds = [p.nu_x for p in sw.points if p.kind == "fold"]
     assert max(folds) > hi.nu_x + 1e-3
     (hyst,) = d.hysteresis_intervals
@@ -89,7 +89,8 @@ def test_floquet_interval_and_hysteresis_agree_with_brute_force_sweeps(diagram_a
     k = int(np.argmin(np.abs(down - 1.02)))
     j = int(np.argmin(np.abs(sw.nu_x - 1.02) + 10 * (~sw.stable)))
     assert r2[1, k] == pytest.approx(np.interp(1.02, np.sort(sw.nu_x[j - 2:j + 3]),
-                                               sw.r2[j - 2:j + 3][np.argsort(sw.nu_x[j - 2:j + 3])]), abs=2e-3)
+                                               sw.radii["q2"][j - 2:j + 3][np.argsort(sw.nu_x[j - 2:j + 3])]),
+                                     abs=2e-3)
 
 
 def test_located_frequency_converges_with_steps_per_period():
@@ -104,7 +105,8 @@ def test_bifurcation_set_matches_the_single_amplitude_diagrams_and_finds_e_min()
     p = preset("A")
     E = (0.0035, 0.0065, 0.0095)
     seen = []
-    s = bifurcation_set(p, E[0], E[-1], 3, nu_from=0.84, nu_to=1.04, progress=lambda *a: seen.append(a))
+    s = bifurcation_set(p, BifurcationSetOptions(E[0], E[-1], 3, nu_from=0.84, nu_to=1.04),
+                        progress=lambda *a: seen.append(a))
     assert seen[-1][0] == seen[-1][1] and all(a[0] <= a[1] for a in seen)
     assert s.intervals[0] == () and np.isnan(s.nu_lo[0])
     for k in (1, 2):
@@ -135,13 +137,13 @@ def test_cancel_and_bad_input():
         bifurcation_points(preset("A", E_ex=0.01), 0.8, 1.05, progress=progress, cancel=token)
     token.cancelled = True
     with pytest.raises(Cancelled):
-        bifurcation_set(preset("A"), 0.005, 0.01, 3, cancel=token)
+        bifurcation_set(preset("A"), BifurcationSetOptions(0.005, 0.01, 3), cancel=token)
     with pytest.raises(ValueError, match="nu_to"):
         bifurcation_points(preset("A"), 1.0, 0.9)
     with pytest.raises(ValueError, match="E_ex"):
         bifurcation_points(preset("A", E_ex=0.0), 0.8, 0.9)
     with pytest.raises(ValueError, match="n = 1"):
-        bifurcation_set(preset("A"), 0.005, 0.01, 1)
+        BifurcationSetOptions(0.005, 0.01, 1)
 
 
 def test_cli_json(capsys, tmp_path):
@@ -173,3 +175,21 @@ def test_cli_bad_input_exits_2_with_one_line(capsys, argv, fragment):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert fragment in err and len(err.strip().splitlines()) == 1
+
+
+def test_an_eight_mode_model_gives_its_set_and_the_new_coordinates_of_its_diagram():
+    """MODE_SETS['8'] (q6, q7, q8 added): the bifurcation set runs and stays near the paper's five modes'; the
+    diagram's branches carry amplitudes and radii of the new coordinates, and the track names the new sin mode."""
+    eight = preset("A", modes=MODE_SETS["8"], zeta=(0.0348, 0.0348) + (0.035,) * 6)
+    options = BifurcationSetOptions(0.006, 0.010, 2, nu_from=0.84, nu_to=0.92)
+    s8, s5 = bifurcation_set(eight, options), bifurcation_set(preset("A"), options)
+    assert [len(ivs) for ivs in s8.intervals] == [1, 1]
+    np.testing.assert_allclose(s8.nu_lo, s5.nu_lo, atol=2e-3)
+    d = bifurcation_points(eight.replace(E_ex=0.01), 0.84, 0.88)
+    assert [sp.kind for sp in d.points] == ["pitchfork"]
+    assert set(d.branch.amplitudes) == {"X", *(f"q{i}" for i in range(1, 9)), "eta"}
+    assert np.all(d.branch.amplitudes["q6"] > 0) and np.all(d.branch.amplitudes["q8"] > 0)
+    (sw,) = d.swirl_branches
+    assert sw.track == ("q2", "q5", "q7") and set(sw.radii) == {"X", *(f"q{i}" for i in range(1, 9))}
+    assert np.all(np.isfinite(sw.radii["q7"])) and sw.radii["q2"].max() > 0.1
+    assert {"r2", "r5", "r7"} <= set(d.to_dict()["swirl_branches"][0])

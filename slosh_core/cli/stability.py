@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from .. import validity
+from ..sweeps.results import radius_key
 from .common import add_command, describe_validity, emit, params_from_args, progress_bar
 
 
@@ -56,7 +57,7 @@ def cmd_bifurcation(args) -> int:
 
     p = params_from_args(args)
     with progress_bar(args, "bifurcation") as bar:
-        d = bifurcation_points(p, args.nu_from, args.nu_to, progress=bar.step, swirl=not args.no_swirl,
+        d = bifurcation_points(p, args.nu_from, args.nu_to, progress=bar, swirl=not args.no_swirl,
                                steps_per_period=args.steps_per_period)
     payload = d.to_dict()
     lines = [f"planar response of {args.preset} at E_ex = {d.E_ex:.6g}, nu_x in [{d.nu_from:.6g}, {d.nu_to:.6g}] "
@@ -73,8 +74,9 @@ def cmd_bifurcation(args) -> int:
         lines.append("hysteresis (stable swirl and stable planar response coexist): "
                      + ", ".join(f"[{lo:.5f}, {hi:.5f}]" for lo, hi in d.hysteresis_intervals))
     for sw in d.swirl_branches:
+        radii = ", ".join(f"max {radius_key(name)} = {np.nanmax(sw.radii[name]):.4f}" for name in sw.track)
         lines.append(f"swirl branch from nu_x = {sw.origin:.5f}: {len(sw.nu_x)} points, ends '{sw.end}' at "
-                     f"{sw.end_nu:.5f}; max r2 = {np.nanmax(sw.r2):.4f}, max r5 = {np.nanmax(sw.r5):.4f}")
+                     f"{sw.end_nu:.5f}; {radii}")
         for sp in sw.points:
             lines.append(f"    {sp.kind:<16} nu_x = {sp.nu_x:.6f}")
         if sw.note:
@@ -86,12 +88,13 @@ def cmd_bifurcation(args) -> int:
 
 def cmd_bifurcation_set(args) -> int:
     """Boundary of the unstable planar response in (nu_x, E_ex) for ``--n`` values of E_ex, and E_min."""
-    from ..bifurcation import bifurcation_set
+    from ..bifurcation import BifurcationSetOptions, bifurcation_set
 
     p = params_from_args(args)
+    options = BifurcationSetOptions(args.E_from, args.E_to, args.n, nu_from=args.nu_from, nu_to=args.nu_to,
+                                    steps_per_period=args.steps_per_period)
     with progress_bar(args, "bifurcation set") as bar:
-        s = bifurcation_set(p, args.E_from, args.E_to, args.n, progress=bar.step, nu_from=args.nu_from,
-                            nu_to=args.nu_to, steps_per_period=args.steps_per_period)
+        s = bifurcation_set(p, options, progress=bar)
     if args.csv:
         with open(args.csv, "w", newline="") as fh:
             w = csv.writer(fh)
@@ -116,6 +119,8 @@ def cmd_bifurcation_set(args) -> int:
 
 def register(sub) -> None:
     """Add ``periodic``, ``bifurcation`` and ``bifurcation-set`` to the subparsers ``sub``."""
+    from ..paper import FIG10_E_RANGE
+
     steps_help = "RK4 steps per forcing period of the shooting method (default 128)"
     sp = add_command(sub, "periodic", cmd_periodic, "periodic response at --nu-x, --E-ex by shooting; Floquet multipliers")
     sp.add_argument("--steps-per-period", type=int, default=None, metavar="N", help=steps_help)
@@ -127,8 +132,9 @@ def register(sub) -> None:
     sp.add_argument("--steps-per-period", type=int, default=None, metavar="N", help=steps_help)
     sp = add_command(sub, "bifurcation-set", cmd_bifurcation_set,
                      "region of unstable planar response in (nu_x, E_ex) and the minimum E_ex for nonplanar motion")
-    sp.add_argument("--E-from", type=float, default=0.002, metavar="X", help="smallest E_ex (default 0.002)")
-    sp.add_argument("--E-to", type=float, default=0.015, metavar="X", help="largest E_ex (default 0.015)")
+    E_from, E_to = FIG10_E_RANGE
+    sp.add_argument("--E-from", type=float, default=E_from, metavar="X", help=f"smallest E_ex (default {E_from:g})")
+    sp.add_argument("--E-to", type=float, default=E_to, metavar="X", help=f"largest E_ex (default {E_to:g})")
     sp.add_argument("--n", type=int, default=30, metavar="N", help="number of E_ex values (default 30)")
     sp.add_argument("--nu-from", type=float, default=None, metavar="X", help="start of nu_x (default nu_a - 0.05)")
     sp.add_argument("--nu-to", type=float, default=None, metavar="X", help="end of nu_x (default nu_b + 0.05)")
