@@ -15,7 +15,7 @@ import pandas as pd
 
 from slosh_core import SystemParams, build_model, linear_frequencies
 from slosh_core.baffle import miles_gain
-from slosh_core.coefficients import coefficients
+from slosh_core.coefficients import slosh_coefficients
 
 from .coordinates import mode_coordinates
 from .labels import mode_label
@@ -73,7 +73,7 @@ def coefficient_table(params: SystemParams) -> pd.DataFrame:
 
     ``𝕄(q) = M0 + M1[a, b, j] q_j + M2[a, b, j, l] q_j q_l`` is the sloshing mass matrix.
     """
-    c = coefficients(params)  # already truncated
+    c = slosh_coefficients(params)  # already truncated
     names = mode_names(params)
     rows = list(_nonzero(c.M1, "M1", ((0, 1),), names)) + list(_nonzero(c.M2, "M2", ((0, 1), (2, 3)), names))
     return pd.DataFrame(rows, columns=["entry", "value"])

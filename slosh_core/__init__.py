@@ -2,8 +2,8 @@
 
 Pipeline: parameters → modes → coefficients → equations → integrators → analyses. Nothing here imports
 Panel, HoloViews or Bokeh. The public verbs — :func:`simulate`, :func:`sweep` / :func:`sweep_many`,
-:func:`periodic_orbit`, :func:`bifurcation_points`, :func:`bifurcation_set`, :func:`linear_frequencies` —
-and their options and results are importable from here; long verbs take ``progress=`` and ``cancel=``
+:func:`periodic_orbit`, :func:`bifurcation_points`, :func:`bifurcation_set`, :func:`linear_frequencies`,
+:func:`free_surface` — and their options and results are importable from here; long verbs take ``progress=`` and ``cancel=``
 (:mod:`slosh_core.progress`). The paper's data are in :mod:`slosh_core.paper`.
 """
 
@@ -16,6 +16,7 @@ from .bifurcation import (
     bifurcation_points,
     bifurcation_set,
 )
+from .coefficients import SloshCoefficients, slosh_coefficients
 from .continuation import ContinuationOptions, SpecialPoint
 from .equations import Model, ModelError, build_model, energy, mass_matrix
 from .integrate import IntegrationError, SimulationResult, simulate
@@ -23,12 +24,22 @@ from .linear import LinearFrequencies, linear_frequencies
 from .params import DEFAULT_MODES, MODE_SETS, PRESETS, SystemParams, preset
 from .periodic import ConvergenceError, PeriodicOrbit, ShootingOptions, periodic_orbit
 from .progress import Cancelled, CancelToken, Progress, TqdmProgress
+from .surface import CrestMotion, PolarGrid, crest_motion, free_surface, wall_trace
 from .sweeps import SweepResult, SweepResults, SweepSettings, frequency_grid, sweep, sweep_many
+from .validity import Validity
 
 MODEL_VERSION = "1"
 """Changes whenever the numerics change, so that cached results of an older model are not reused."""
 
 __all__ = [
+    "CrestMotion",
+    "PolarGrid",
+    "SloshCoefficients",
+    "Validity",
+    "crest_motion",
+    "free_surface",
+    "slosh_coefficients",
+    "wall_trace",
     "DEFAULT_MODES",
     "MODEL_VERSION",
     "MODE_SETS",

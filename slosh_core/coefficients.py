@@ -236,7 +236,7 @@ def _coefficients_cached(h_d: float, mu: float, nu1: float, B0: float, modes: tu
     )
 
 
-def coefficients(params: SystemParams) -> SloshCoefficients:
+def slosh_coefficients(params: SystemParams) -> SloshCoefficients:
     """Return the (cached) :class:`SloshCoefficients` of ``params`` (depends on h/d, μ, ν1, B0, modes, truncation)."""
     return _coefficients_cached(params.h / params.d, params.mu, params.nu1, params.B0, params.modes, params.truncation)
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .baffle import miles_gain, primary_envelope
-from .coefficients import SloshCoefficients, coefficients, frozen_array
+from .coefficients import SloshCoefficients, frozen_array, slosh_coefficients
 from .params import SystemParams
 
 
@@ -81,7 +81,7 @@ def reference_frequency(nu_x: float, excited: bool, nu_primary: float) -> float:
 
 def build_model(params: SystemParams) -> Model:
     """Return the :class:`Model` of ``params`` (coefficients from the cached modal integrals)."""
-    c = coefficients(params)
+    c = slosh_coefficients(params)
     n_s = len(c.modes)
     n_r = 2 if params.y_free else 1
     n = n_r + n_s

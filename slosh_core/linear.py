@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import eigh
 
-from .coefficients import coefficients
+from .coefficients import slosh_coefficients
 from .params import SystemParams
 
 
@@ -24,7 +24,7 @@ class LinearFrequencies:
 
 def linear_frequencies(params: SystemParams) -> LinearFrequencies:
     """Return the :class:`LinearFrequencies` of ``params`` from the linearized Lagrangian."""
-    c = coefficients(params)
+    c = slosh_coefficients(params)
     i1 = c.modes.index((1, 1, "cos"))
     mass = np.array([[1 + params.mu, c.coupling_x[i1]], [c.coupling_x[i1], c.M0[i1, i1]]])
     stiffness = np.diag([1.0, c.K[i1, i1]])

@@ -151,3 +151,10 @@ def of_amplitudes(params: SystemParams, amplitude: dict[str, float]) -> Validity
         slope += slope_gain * radius
     v = classify(wall / RADIUS, slope)
     return Validity(v.max_wall_wave_over_a, v.max_slope, v.cls, bound=True)
+
+
+def of_sweep(result) -> list[Validity | None]:
+    """Return the upper-bound :class:`Validity` of each row of a :class:`~slosh_core.SweepResult` (None where the
+    row was not computed), from the row's tail maxima (:func:`of_amplitudes`)."""
+    return [of_amplitudes(result.params, {name: values[k] for name, values in result.amplitude.items()})
+            if result.status[k] == 0 else None for k in range(len(result.nu_x))]

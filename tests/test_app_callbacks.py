@@ -26,7 +26,7 @@ from app.views.history import plotted_columns, time_histories
 from app.views.phase import phase_pairs, phase_portraits
 from app.views.simulation import simulation_view
 from slosh_core import MODEL_VERSION, linear_frequencies, simulate
-from slosh_core.coefficients import coefficients
+from slosh_core.coefficients import slosh_coefficients
 
 SHORT = {"t_end": 50, "dt": 0.1}
 DOF_NAMES = dof_names_of(DEFAULT_MODE_SET)
@@ -309,7 +309,7 @@ def test_model_tables_come_from_slosh_core(session):
     lin = linear_frequencies(params)
     assert [freq[f"ν{i}"] for i in range(1, 6)] == list(lin.nu)
     assert (freq["ν_a"], freq["ν_b"]) == (lin.nu_a, lin.nu_b)
-    c = coefficients(params)
+    c = slosh_coefficients(params)
     table = dict(zip(summary.coefficients["entry"], summary.coefficients["value"]))
     assert table["M1[q1, q1, q3]"] == c.M1[0, 0, 2]
     assert table["M2[q1, q1, q1, q1]"] == c.M2[0, 0, 0, 0]

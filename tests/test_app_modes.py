@@ -30,7 +30,7 @@ from app.views.controls import advanced
 from app.views.response import response_view
 from app.views.simulation import simulation_view
 from slosh_core import PRESETS, SweepSettings, build_model, frequency_grid, linear_frequencies, preset, simulate, sweep
-from slosh_core.coefficients import coefficients
+from slosh_core.coefficients import slosh_coefficients
 from slosh_core.params import BAFFLE_FORMULA_NAMES, DEFAULT_MODES, MODE_SETS, TRUNCATION_NAMES
 from slosh_core.progress import Progress
 
@@ -231,7 +231,7 @@ def test_the_model_tables_list_every_mode(session):
     freq = summary.frequencies.set_index("symbol")
     assert list(freq["value"][[f"ν{i}" for i in range(1, 9)]]) == list(linear_frequencies(params).nu)
     assert freq.loc["ν7", "meaning"] == "q7: nonplanar, m = 1, n = 2, J1(k12 r) sin θ"
-    c = coefficients(params)
+    c = slosh_coefficients(params)
     table = dict(zip(summary.coefficients["entry"], summary.coefficients["value"]))
     assert table["M1[q1, q1, q8]"] == c.M1[0, 0, 7]
     assert len([e for e in table if e.startswith("M1")]) == np.count_nonzero(c.M1[np.triu_indices(8)])

@@ -5,8 +5,8 @@ from slosh_core import preset
 from slosh_core.coefficients import (
     TRUNCATIONS,
     classical_sloshing_mass_ratio,
-    coefficients,
     geometric_integrals,
+    slosh_coefficients,
     truncation_masks,
 )
 from slosh_core.modes import sampled_modes, wave_number
@@ -25,14 +25,14 @@ def test_sloshing_mass_equals_classical_formula():
     """MODEL.md §8.2: (ρc)²/𝕄⁰_11 = m_L · 2 tanh(k1 h)/(k1 h ((k1 a)² − 1))."""
     for name in ("A", "A-h/a=2", "B"):
         p = preset(name)
-        c = coefficients(p)
+        c = slosh_coefficients(p)
         m1 = c.coupling_x[0] ** 2 / c.M0[0, 0]
         assert m1 == pytest.approx(p.mu * classical_sloshing_mass_ratio(p.h_over_a), rel=1e-12)
 
 
 def test_linear_sloshing_frequencies_follow_dispersion_relation():
     p = preset("A")
-    c = coefficients(p)
+    c = slosh_coefficients(p)
     k = np.array([wave_number(m) for m in p.modes])
     omega2 = c.g * k * np.tanh(k * p.h / p.d) * (1 + (k * 0.5) ** 2 / p.B0)
     np.testing.assert_allclose(c.nu, np.sqrt(omega2), rtol=1e-12)
@@ -53,13 +53,13 @@ def _mass_by_direct_inversion(p, q):
     F0 = grad + np.einsum("n,k,nkq->nkq", kap, kap, pp)
     F1 = (kap[:, None] + kap[None, :])[:, :, None] * grad + (np.outer(k**2, kap) + np.outer(kap, k**2))[:, :, None] * pp
     A = np.diag(kap) * np.pi / 4 + np.einsum("q,nkq,q->nk", eta, F0, w) + 0.5 * np.einsum("q,nkq,q->nk", eta**2, F1, w)
-    return coefficients(p).rho * G.T @ np.linalg.solve(A, G)
+    return slosh_coefficients(p).rho * G.T @ np.linalg.solve(A, G)
 
 
 def test_mass_expansion_is_second_order_accurate():
     """The stored M0 + M1 q + M2 q q differs from the direct inverse by O(|q|³) (ratio 8 per halving)."""
     p = preset("A", truncation="full")
-    c = coefficients(p)
+    c = slosh_coefficients(p)
     d = np.random.default_rng(0).normal(size=5)
     errs = []
     for s in (0.04, 0.02, 0.01):
@@ -71,7 +71,7 @@ def test_mass_expansion_is_second_order_accurate():
 
 
 def test_tensors_are_symmetric():
-    c = coefficients(preset("B", truncation="full"))
+    c = slosh_coefficients(preset("B", truncation="full"))
     np.testing.assert_allclose(c.M1, c.M1.transpose(1, 0, 2), atol=1e-15)
     np.testing.assert_allclose(c.M2, c.M2.transpose(1, 0, 2, 3), atol=1e-15)
     np.testing.assert_allclose(c.M2, c.M2.transpose(0, 1, 3, 2), atol=1e-15)
@@ -80,27 +80,27 @@ def test_tensors_are_symmetric():
 
 def test_nm_truncation_keeps_only_fourth_order_terms():
     p = preset("A")
-    c = coefficients(p)
+    c = slosh_coefficients(p)
     m1, m2, m4 = truncation_masks(p.modes, "nm")
     assert not np.any(c.M1[~m1]) and not np.any(c.M2[~m2]) and not np.any(c.U4[~m4])
     # the secondary-secondary block of M(q) is constant in the nm truncation
     assert not np.any(c.M1[2:, 2:, :])
-    full = coefficients(p.replace(truncation="full"))
+    full = slosh_coefficients(p.replace(truncation="full"))
     assert np.count_nonzero(full.M1) > np.count_nonzero(c.M1)
     # the kept terms are the same numbers
     np.testing.assert_array_equal(c.M1[m1], full.M1[m1])
 
 
 def test_no_surface_tension_means_no_quartic_potential():
-    c = coefficients(preset("A", B0=float("inf")))
+    c = slosh_coefficients(preset("A", B0=float("inf")))
     assert c.sigma == 0 and not np.any(c.U4)
 
 
 def test_coefficients_are_cached_per_geometry():
     p = preset("A", h=2.345)
-    c1 = coefficients(p)
-    assert coefficients(p.replace(nu_x=0.5, E_ex=0.0)) is c1
-    assert coefficients(p.replace(h=2.4)) is not c1
+    c1 = slosh_coefficients(p)
+    assert slosh_coefficients(p.replace(nu_x=0.5, E_ex=0.0)) is c1
+    assert slosh_coefficients(p.replace(h=2.4)) is not c1
 
 
 def test_truncation_registry_names_the_parameter_choices():

@@ -15,6 +15,7 @@ from slosh_core.validity import (
     of_amplitudes,
     of_orbit,
     of_simulation,
+    of_sweep,
     of_states,
 )
 
@@ -97,3 +98,22 @@ def test_cli_simulate_and_periodic_report_validity(capsys):
     orbit = periodic_orbit(preset("A", nu_x=0.8, E_ex=0.001))
     assert small["validity"] == of_orbit(orbit).to_dict()
     assert small["validity"]["class"] == "inside"
+
+
+def test_cli_sweep_rows_carry_their_bound_validity(capsys, tmp_path):
+    from slosh_core import SweepSettings, sweep
+
+    argv = ["sweep", "--preset", "A", "--E-ex", "0.0005", "--nu-from", "0.7", "--nu-to", "0.9", "--nu-step", "0.1",
+            "--t-per", "300", "--dt", "0.1", "--no-cache"]
+    out = _cli_json(capsys, *argv)
+    res = sweep(preset("A", E_ex=0.0005), [0.7, 0.8, 0.9], SweepSettings(t_per=300, dt=0.1), cache=False)
+    for d in ("up", "down"):
+        expected = [v.to_dict() for v in of_sweep(res[d])]
+        assert [row["validity"] for row in out[d]] == expected
+        assert all(v["bound"] and v["class"] == "inside" for v in expected)
+    csv_path = tmp_path / "rows.csv"
+    from slosh_core.cli import main
+
+    assert main([*argv, "--csv", str(csv_path)]) == 0
+    header = csv_path.read_text().splitlines()[0].split(",")
+    assert header[-3:] == ["wall_wave_over_a_bound", "slope_bound", "validity"]

@@ -13,7 +13,7 @@ import csv
 import numpy as np
 
 from .. import validity
-from ..coefficients import coefficients, truncation_masks
+from ..coefficients import slosh_coefficients, truncation_masks
 from ..integrate import METHODS, simulate
 from ..linear import linear_frequencies
 from .common import MAX_NAMED_MODES, add_command, describe_validity, emit, fmt, params_from_args
@@ -82,7 +82,7 @@ def cmd_simulate(args) -> int:
 def cmd_coefficients(args) -> int:
     """Print the coefficient tensors (nonzero entries) and their conventions."""
     p = params_from_args(args)
-    c = coefficients(p)
+    c = slosh_coefficients(p)
     names = [f"q{i + 1}" for i in range(len(c.modes))]
 
     def entries(t):

@@ -14,7 +14,11 @@ from __future__ import annotations
 import csv
 import sys
 
+from .. import validity
 from .common import add_command, emit, fmt, params_from_args, progress_bar
+
+VALIDITY_COLUMNS = ("wall_wave_over_a_bound", "slope_bound", "validity")
+"""CSV columns of each row's validity: upper bounds from its tail maxima (slosh_core.validity.of_sweep)."""
 
 
 def _table(rows: dict[str, list[dict]], columns: list[str]) -> str:
@@ -22,9 +26,9 @@ def _table(rows: dict[str, list[dict]], columns: list[str]) -> str:
     shown = [c for c in columns if c != "stopped"]
     lines = []
     for d, rs in rows.items():
-        lines += [f"# {d}", " ".join(f"{c:>9}" for c in shown)]
-        lines += [" ".join(f"{fmt(r[c], 5):>9}" for c in shown) + (f"  {r['stopped']}" if r["stopped"] else "")
-                  for r in rs]
+        lines += [f"# {d}", " ".join(f"{c:>9}" for c in shown) + "  validity"]
+        lines += [" ".join(f"{fmt(r[c], 5):>9}" for c in shown)
+                  + (f"  {r['stopped']}" if r["stopped"] else f"  {r['validity']['class']}") for r in rs]
     return "\n".join(lines)
 
 
@@ -45,14 +49,19 @@ def cmd_sweep(args) -> int:
         print("slosh sweep: interrupted; finished frequencies are kept in the cache", file=sys.stderr)
         return 130
     rows = res.rows()
-    columns = list(rows[next(iter(rows))][0])
+    for d, rs in rows.items():
+        for row, valid in zip(rs, validity.of_sweep(res[d])):
+            row["validity"] = None if valid is None else valid.to_dict()
+    columns = [c for c in rows[next(iter(rows))][0] if c != "validity"]
     if args.csv:
         with open(args.csv, "w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["direction", *columns])
+            w.writerow(["direction", *columns, *VALIDITY_COLUMNS])
             for d, rs in rows.items():
                 for r in rs:
-                    w.writerow([d, *("" if r[c] is None else r[c] for c in columns)])
+                    valid = r["validity"] or {}
+                    w.writerow([d, *("" if r[c] is None else r[c] for c in columns),
+                                *(valid.get(k, "") for k in ("max_wall_wave_over_a", "max_slope", "class"))])
     payload = {
         **rows,
         "params": p.to_dict(),
