@@ -1,4 +1,4 @@
-"""Miles ring-baffle damping (paper Eq. 18, MODEL.md §5) and the wave-amplitude estimator it needs.
+"""Miles ring-baffle damping (paper Eq. 18, docs/model.md §10) and the wave-amplitude estimator it needs.
 
 Two documented forms, both with ``α = 1 - (1 - w/a)²`` (blocked-area fraction), ring depth ``D`` below
 the mean free surface and wall-wave amplitude ``η_max``:

@@ -1,4 +1,4 @@
-"""Modal integrals → coefficient tensors of the sloshing Lagrangian (MODEL.md §3–4); truncations.
+"""Modal integrals → coefficient tensors of the sloshing Lagrangian (docs/model.md §6–§8); truncations.
 
 All quantities are nondimensional (mass ``M``, length ``d``, time ``sqrt(M/k)``). The sloshing kinetic
 energy is ``T = ½ q̇ᵀ 𝕄(q) q̇`` with ``𝕄(q) = M0 + M1[..., j] q_j + M2[..., j, l] q_j q_l`` (``M2``
@@ -67,7 +67,7 @@ def _clean(t: np.ndarray, rel: float = 1e-12) -> np.ndarray:
 def geometric_integrals(h: float, modes: tuple[Mode, ...], quadrature: tuple[int, int] = DEFAULT_QUADRATURE):
     """Return the :class:`GeometricIntegrals` for depth ``h`` (in units of d) and ``modes``.
 
-    Second-order expansion in q of ``𝕄 = Gᵀ A⁻¹ G`` with (MODEL.md §3; density factored out)
+    Second-order expansion in q of ``𝕄 = Gᵀ A⁻¹ G`` with (docs/model.md §6.3; density factored out)
     ``G_ni = ∫ψ_iψ_n(1 + κ_n η + ½k_n²η²)``, ``A_nk = κ_n S δ_nk + ∫η F0_nk + ½∫η² F1_nk``.
     """
     quad, fields_ = sampled_modes(modes, *quadrature)

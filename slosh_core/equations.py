@@ -68,7 +68,7 @@ class Model:
 
 
 def reference_frequency(nu_x: float, excited: bool, nu_primary: float) -> float:
-    """Return the frequency ω of the baffle's amplitude estimator (MODEL.md §5): ``nu_x`` if ``excited``, else
+    """Return the frequency ω of the baffle's amplitude estimator (docs/model.md §10.3): ``nu_x`` if ``excited``, else
     ``nu_primary``.
 
     A forced response's primary wave oscillates at the excitation frequency ``ν_x``, a free one at the natural
@@ -156,7 +156,7 @@ def energy(model: Model, P: np.ndarray, V: np.ndarray) -> float:
 
 
 def eta_max(model: Model, P: np.ndarray, V: np.ndarray):
-    """Return the wall-wave amplitude estimate ``ψ1(a,0) √λ_max(P)`` (MODEL.md §5) in units of d."""
+    """Return the wall-wave amplitude estimate ``ψ1(a,0) √λ_max(P)`` (docs/model.md §10.3) in units of d."""
     i1, i2 = model.primary
     q2 = P[..., i2] if i2 >= 0 else 0.0 * P[..., i1]
     v2 = V[..., i2] if i2 >= 0 else 0.0 * V[..., i1]

@@ -1,6 +1,6 @@
 """Frozen, validated parameters of the liquid–spacecraft coupled system; the paper's presets.
 
-Units and conventions (MODEL.md §5): lengths ``d`` (tank diameter), ``h`` (mean liquid depth) and the
+Units and conventions (docs/model.md §2): lengths ``d`` (tank diameter), ``h`` (mean liquid depth) and the
 baffle's ``baffle_w`` (ring width) and ``baffle_D`` (ring depth below the mean free surface) are in cm,
 as printed in the paper; only their ratios enter the nondimensional model. Everything else is
 nondimensional with mass ``M`` (tank + dry mass), length ``d`` and time ``sqrt(M/k)``:
@@ -62,7 +62,7 @@ class SystemParams:
     Geometry (cm): ``d`` diameter, ``h`` depth. ``B0 = ρ g a²/σ`` Bond number (``math.inf`` turns surface
     tension off). ``mu`` liquid/dry mass ratio, ``nu1`` first sloshing frequency over ``sqrt(k/M)``.
     ``zeta``: modal damping ratios, one per mode of ``modes``; ``zeta_x``, ``zeta_y`` structural damping
-    ratios. Baffle (Miles ring, MODEL.md §5): ``baffle`` on/off, width ``baffle_w`` and depth ``baffle_D``
+    ratios. Baffle (Miles ring, docs/model.md §10): ``baffle`` on/off, width ``baffle_w`` and depth ``baffle_D``
     (cm), ``baffle_formula`` ``'paper'`` (log decrement, Eq. 18) or ``'handbook'`` (damping ratio).
     Excitation: ``E_ex cos(nu_x t)`` on X and ``E_ey cos(nu_x t)`` on Y. Model options: ``truncation``
     ``'nm'`` (Narimanov–Moiseev, default) or ``'full'`` second order; ``y_free`` True for 7 DOF (Y free),
@@ -188,7 +188,7 @@ PRESETS: dict[str, SystemParams] = {
         nu_x=0.85,
     ),
 }
-"""The paper's systems (MODEL.md §6). ``A`` keeps the printed h = 3.0 cm; ``A-h/a=2`` uses h = d = 3.1 cm,
+"""The paper's systems (docs/model.md §3). ``A`` keeps the printed h = 3.0 cm; ``A-h/a=2`` uses h = d = 3.1 cm,
 which reproduces the paper's coupled frequencies; ``B`` is the baffle study (baffle off; ``baffle=True``
 installs the paper's ring w = 1.35 cm, D = 1.50 cm; ``zeta_x=0.15`` is the large damper)."""
 

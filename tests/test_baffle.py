@@ -1,4 +1,4 @@
-"""Miles ring-baffle damping and the η_max estimator (MODEL.md §5)."""
+"""Miles ring-baffle damping and the η_max estimator (docs/model.md §10)."""
 
 import math
 

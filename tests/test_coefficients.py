@@ -22,7 +22,7 @@ def test_quadrature_converged():
 
 
 def test_sloshing_mass_equals_classical_formula():
-    """MODEL.md §8.2: (ρc)²/𝕄⁰_11 = m_L · 2 tanh(k1 h)/(k1 h ((k1 a)² − 1))."""
+    """docs/model.md §13: (ρc)²/𝕄⁰_11 = m_L · 2 tanh(k1 h)/(k1 h ((k1 a)² − 1))."""
     for name in ("A", "A-h/a=2", "B"):
         p = preset(name)
         c = slosh_coefficients(p)
@@ -40,7 +40,7 @@ def test_linear_sloshing_frequencies_follow_dispersion_relation():
 
 
 def _mass_by_direct_inversion(p, q):
-    """𝕄(q) = ρ Gᵀ A(q)⁻¹ G(q) evaluated at q without expanding the inverse (MODEL.md §3)."""
+    """𝕄(q) = ρ Gᵀ A(q)⁻¹ G(q) evaluated at q without expanding the inverse (docs/model.md §6.3)."""
     quad, (psi, gx, gy) = sampled_modes(p.modes, 48, 40)
     w = quad.w
     h = p.h / p.d

@@ -1,4 +1,4 @@
-"""Invariants of the equations of motion: energy, symmetries, structure (MODEL.md §8 items 3–4)."""
+"""Invariants of the equations of motion: energy, symmetries, structure (docs/model.md §8.3, §9, §12)."""
 
 import numpy as np
 import pytest

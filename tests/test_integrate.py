@@ -1,4 +1,4 @@
-"""simulate(): energy conservation, convergence with step size, tail amplitudes, errors (MODEL.md §8.3, §8.5)."""
+"""simulate(): energy conservation, convergence with step size, tail amplitudes, errors (docs/model.md §8.3, §14.1)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Linear and coupled frequencies against the paper (MODEL.md §8.1)."""
+"""Linear and coupled frequencies against the paper (docs/model.md §13)."""
 
 import pytest
 
