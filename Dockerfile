@@ -29,7 +29,7 @@ RUN pip install --no-cache-dir -r docker/requirements.lock
 # installed copy and numba's cache, keyed by source path, is the same for all of them.
 COPY pyproject.toml README.md /tmp/slosh-src/
 COPY slosh_core/ /tmp/slosh-src/slosh_core/
-RUN pip install --no-cache-dir -c docker/requirements.lock /tmp/slosh-src \
+RUN pip install --no-cache-dir -c docker/requirements.lock '/tmp/slosh-src[all]' \
     && pip check \
     && rm -rf /tmp/slosh-src
 

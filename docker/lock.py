@@ -26,10 +26,17 @@ LOCK = Path(__file__).with_name("requirements.lock")
 PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
 
 
+IMAGE_EXTRAS = ("app", "dask", "figures")
+"""The extras the image installs (`slosh[all]`): the dashboard, Dask workers, the report's figures."""
+
+
 def project_requirements(pyproject=PYPROJECT):
-    """Return pyproject.toml's `[project] dependencies` (the file, not an editable install's stale metadata)."""
+    """Return the image's runtime requirements from pyproject.toml (the file, not an editable install's stale
+    metadata): `[project] dependencies` and the optional dependencies of :data:`IMAGE_EXTRAS`."""
     with open(pyproject, "rb") as f:
-        return [Requirement(r) for r in tomllib.load(f)["project"]["dependencies"]]
+        project = tomllib.load(f)["project"]
+    extras = project["optional-dependencies"]
+    return [Requirement(r) for r in project["dependencies"] + [r for name in IMAGE_EXTRAS for r in extras[name]]]
 
 
 def runtime_closure(requirements):

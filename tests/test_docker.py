@@ -81,7 +81,7 @@ def test_dockerfile_has_what_the_team_deployment_needs():
     ops = [op for op, _ in instructions]
     args = {op: [a for o, a in instructions if o == op] for op in ops}
     assert re.fullmatch(r"python:3\.11(\.\d+)?-slim(-\w+)?", args["FROM"][0]), args["FROM"]
-    assert any("pip install --no-cache-dir -c docker/requirements.lock /tmp/slosh-src" in run for run in args["RUN"])
+    assert any("pip install --no-cache-dir -c docker/requirements.lock '/tmp/slosh-src[all]'" in run for run in args["RUN"])
     assert any("slosh_core.warmup" in run for run in args["RUN"])
     users = args["USER"]
     assert users and users[-1].split(":")[0] not in ("root", "0"), "the app must not run as root"
@@ -112,8 +112,11 @@ def test_lock_pins_every_runtime_dependency_and_nothing_for_tests():
         tomllib = pytest.importorskip("tomli")
     with open(REPO / "pyproject.toml", "rb") as f:
         project = tomllib.load(f)["project"]
-    runtime = [Requirement(r) for r in project["dependencies"]]
-    test_only = {canonicalize_name(Requirement(r).name) for r in project["optional-dependencies"]["test"]}
+    extras = project["optional-dependencies"]
+    assert extras["all"] == ["slosh[app,dask,figures]"]
+    runtime = [Requirement(r) for r in project["dependencies"] + extras["app"] + extras["dask"] + extras["figures"]]
+    # pyyaml and packaging are declared for the tests that import them, and are runtime needs of bokeh/panel too
+    test_only = {canonicalize_name(Requirement(r).name) for r in extras["test"]} - {"slosh", "pyyaml", "packaging"}
     pins = {}
     for line in LOCK.read_text(encoding="utf-8").splitlines():
         if line and not line.startswith("#"):

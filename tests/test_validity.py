@@ -15,8 +15,8 @@ from slosh_core.validity import (
     of_amplitudes,
     of_orbit,
     of_simulation,
-    of_sweep,
     of_states,
+    of_sweep,
 )
 
 SEEDS = {"q2": 0.01, "q5": 0.001}
