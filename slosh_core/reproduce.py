@@ -2,7 +2,7 @@
 
 Every figure is written as PNG (``figures.py``) and CSV through the same library calls the dashboard
 uses (``simulate``, ``sweep``, ``bifurcation_points``, ``bifurcation_set``); ``REPORT.md`` holds the
-table ``quantity | paper | ours | difference | note``. ``fast=True`` uses coarser grids and shorter runs
+table ``quantity | paper | ours | difference | note | model validity``. ``fast=True`` uses coarser grids and shorter runs
 (same figures) for the CI smoke test.
 """
 
@@ -17,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import figures, paper
+from . import figures, paper, validity
 from .bifurcation import BifurcationSetOptions, bifurcation_points, bifurcation_set
 from .integrate import SimulationResult, simulate
 from .linear import linear_frequencies
 from .params import preset
+from .periodic import periodic_orbit
 from .progress import CancelToken, as_progress, check_cancel
 from .sweeps import SweepSettings, frequency_grid, radius_key, sweep, sweep_many
 
@@ -35,6 +36,7 @@ class Row:
     ours: str
     difference: str = ""
     note: str = ""
+    validity: str = ""
 
 
 @dataclass
@@ -77,15 +79,64 @@ def _pct(ours: float, paper: float) -> str:
     return f"{ours - paper:+.4f} ({100 * (ours - paper) / paper:+.2f} %)"
 
 
+LINEAR_LIMIT = "inside (linear limit)"
+"""The validity of a comparison of linear quantities: infinitesimal amplitude, where every model holds."""
+
+
+def _class_text(v) -> str:
+    """Return ``'outside (η_w/a 1.21)'`` for a :class:`~slosh_core.validity.Validity`."""
+    return f"{v.cls} (η_w/a {'≤ ' if v.bound else ''}{v.max_wall_wave_over_a:.2f})"
+
+
+def _worst(values) -> str:
+    """Return the class text of the worst of ``values`` (Validity objects, None skipped)."""
+    values = [v for v in values if v is not None]
+    return _class_text(max(values, key=lambda v: (validity.CLASSES.index(v.cls), v.max_wall_wave_over_a)))
+
+
+def _sweeps_validity(results) -> str:
+    """Return the worst bound class over every computed row of the :class:`SweepResults` in ``results``, and how
+    many rows fall in each class."""
+    rows = [v for res in results for d in res for v in validity.of_sweep(res[d]) if v is not None]
+    counts = ", ".join(f"{sum(v.cls == c for v in rows)} {c}" for c in validity.CLASSES)
+    return f"{_worst(rows)}; rows: {counts}"
+
+
+def _row_validity(result, nu_x: float) -> str:
+    """Return the bound class of the row of sweep ``result`` at frequency ``nu_x`` (the nearest row)."""
+    if not math.isfinite(nu_x):
+        return ""
+    k = int(np.argmin(np.abs(np.asarray(result.nu_x) - nu_x)))
+    return _worst([validity.of_sweep(result)[k]])
+
+
+def _worst_band_end(bset, E_ex: float) -> str:
+    """Return the class of the planar response at the band's ends at ``E_ex`` (interpolated on the set)."""
+    if not math.isfinite(E_ex):
+        return ""
+    ok = np.isfinite(bset.nu_lo)
+    ends = [float(np.interp(E_ex, bset.E_ex[ok], edge[ok])) for edge in (bset.nu_lo, bset.nu_hi)]
+    return " / ".join(_orbit_validity(bset.params, nu, E_ex) for nu in ends)
+
+
+def _orbit_validity(params, nu_x: float, E_ex: float) -> str:
+    """Return the class of the planar periodic response of ``params`` at ``(nu_x, E_ex)`` over one period."""
+    try:
+        return _class_text(validity.of_orbit(periodic_orbit(params.replace(nu_x=nu_x, E_ex=E_ex))))
+    except (ValueError, RuntimeError) as exc:
+        return f"not computable: {str(exc).splitlines()[0][:80]}"
+
+
 def linear_section(report: Report) -> None:
     """Table rows for ν1, ν_a, ν_b of A, A-h/a=2 and B."""
     notes = {"A": "printed h = 3.0 cm (h/a = 1.935)", "A-h/a=2": "h = d = 3.1 cm: the depth that reproduces the paper",
              "B": ""}
     for name, (nu1, nua, nub) in paper.LINEAR_FREQUENCIES.items():
         lin = linear_frequencies(preset(name))
-        report.add(f"ν1 ({name})", f"{nu1:.4f}", f"{lin.nu[0]:.4f}", "0 (input)", "ν1 is an input of the model")
-        report.add(f"ν_a ({name})", f"{nua:.4f}", f"{lin.nu_a:.5f}", _pct(lin.nu_a, nua), notes[name])
-        report.add(f"ν_b ({name})", f"{nub:.4f}", f"{lin.nu_b:.5f}", _pct(lin.nu_b, nub), notes[name])
+        report.add(f"ν1 ({name})", f"{nu1:.4f}", f"{lin.nu[0]:.4f}", "0 (input)", "ν1 is an input of the model",
+                   LINEAR_LIMIT)
+        report.add(f"ν_a ({name})", f"{nua:.4f}", f"{lin.nu_a:.5f}", _pct(lin.nu_a, nua), notes[name], LINEAR_LIMIT)
+        report.add(f"ν_b ({name})", f"{nub:.4f}", f"{lin.nu_b:.5f}", _pct(lin.nu_b, nub), notes[name], LINEAR_LIMIT)
 
 
 def examples_section(report: Report, t_end: float) -> dict[str, SimulationResult]:
@@ -104,14 +155,17 @@ def examples_section(report: Report, t_end: float) -> dict[str, SimulationResult
         report.file(_history_csv(res, out / f"{stem}.csv", every=5))
         report.file(figures.save_time_histories(res, out / f"{stem}.png", title))
     tails = {k: r.tail_max() for k, r in results.items()}
+    valid = {k: _class_text(validity.of_simulation(r, tail_fraction=0.1)) for k, r in results.items()}
     report.add("example 1 (ν_x = 0.80): nonplanar q2", "decays to 0", f"tail max |q2| = {tails['fig2_example1']['q2']:.2e}",
-               "agrees" if tails["fig2_example1"]["q2"] < 1e-4 else "differs", "planar response stable")
+               "agrees" if tails["fig2_example1"]["q2"] < 1e-4 else "differs", "planar response stable",
+               valid["fig2_example1"])
     report.add("example 2 (ν_x = 0.90): nonplanar q2", "stable limit cycle",
                f"tail max |q2| = {tails['fig3_example2']['q2']:.3f}, |q5| = {tails['fig3_example2']['q5']:.3f}",
-               "agrees" if tails["fig3_example2"]["q2"] > 1e-2 else "differs", "swirling (nonplanar) sloshing")
+               "agrees" if tails["fig3_example2"]["q2"] > 1e-2 else "differs", "swirling (nonplanar) sloshing",
+               valid["fig3_example2"])
     report.add("example 3 (ν_x = 0.90, rest): q2", "stays 0 (unstable planar solution exists)",
                f"max |q2| = {np.max(np.abs(results['fig4_example3'].coordinate('q2'))):.1e}",
-               "agrees", "the planar subspace is invariant")
+               "agrees", "the planar subspace is invariant", valid["fig4_example3"])
     return results
 
 
@@ -148,7 +202,7 @@ def phase_section(report: Report, t_end: float) -> None:
     spread = max(abs(tails[dt].tail_max()["q2"] - r_ref) for dt in steps)
     report.add("steady |q2| at ν_x = 1.00 vs step size (Figs. 7a/8a)", "grid independent",
                f"max |q2| spread over dt = 0.2/0.1/0.05: {spread:.1e}", "agrees" if spread < 1e-3 else "differs",
-               "RK4, fourth order")
+               "RK4, fourth order", _class_text(validity.of_simulation(tails[0.05], tail_fraction=0.1)))
 
 
 def _sweep_csv(path: Path, results) -> Path:
@@ -195,6 +249,7 @@ def fig11_section(report: Report, fast: bool) -> None:
                                     f"Fig. 11: System B, E_ex = 0.010, t_per = {t_per:g}, dt = 0.5 (solid up, dashed down)",
                                     "ν_x"))
     by = {(r.params.baffle, r.params.zeta_x): r for r in results}
+    valid = _sweeps_validity(results)
 
     def peak(r, name):
         return max(np.nanmax(r[d].amplitude[name]) for d in r)
@@ -209,23 +264,23 @@ def fig11_section(report: Report, fast: bool) -> None:
         np_off, np_on = nonplanar(off), nonplanar(on)
         report.add(f"Fig. 11 (ζ_x = {z:g}): baffle suppresses sloshing and nonplanar motion", "true",
                    str(q1_on < q1_off and np_on <= np_off).lower(),
-                   f"peak q1 {q1_off:.4f} → {q1_on:.4f}; nonplanar rows {np_off} → {np_on}", "up and down sweeps")
+                   f"peak q1 {q1_off:.4f} → {q1_on:.4f}; nonplanar rows {np_off} → {np_on}", "up and down sweeps", valid)
         k = int(np.argmin(np.abs(off["up"].nu_x - nu1)))
         x_off, x_on = off["up"].amplitude["X"][k], on["up"].amplitude["X"][k]
         report.add(f"Fig. 11 (ζ_x = {z:g}): baffle amplifies X near ν1 = {nu1:g}", "true",
                    str(bool(x_on > x_off)).lower(), f"X at ν_x = {off['up'].nu_x[k]:.2f}: {x_off:.4f} → {x_on:.4f}",
-                   "w = 1.35 cm, D = 1.50 cm")
+                   "w = 1.35 cm, D = 1.50 cm", valid)
     for baffle in (False, True):
         lo, hi = by[(baffle, small)], by[(baffle, large)]
         ok = peak(hi, "X") < peak(lo, "X") and peak(hi, "q1") < peak(lo, "q1")
         report.add(f"Fig. 11 ({'baffle' if baffle else 'no baffle'}): the damper suppresses X and sloshing", "true",
                    str(ok).lower(), f"peak X {peak(lo, 'X'):.4f} → {peak(hi, 'X'):.4f}; "
-                   f"peak q1 {peak(lo, 'q1'):.4f} → {peak(hi, 'q1'):.4f}", f"ζ_x {small:g} → {large:g}")
+                   f"peak q1 {peak(lo, 'q1'):.4f} → {peak(hi, 'q1'):.4f}", f"ζ_x {small:g} → {large:g}", valid)
     by_baffle = peak(by[(True, small)], "q1") / peak(by[(False, small)], "q1")
     by_damper = peak(by[(False, large)], "q1") / peak(by[(False, small)], "q1")
     report.add("Fig. 11: baffle suppresses sloshing more than the damper", "true", str(bool(by_baffle < by_damper)).lower(),
                f"peak q1 ratio: baffle {by_baffle:.3f}, large damper {by_damper:.3f}",
-               f"relative to no baffle, ζ_x = {small:g}")
+               f"relative to no baffle, ζ_x = {small:g}", valid)
 
 
 def osmosis_section(report: Report, fast: bool) -> None:
@@ -325,22 +380,27 @@ def track_section(report: Report, fast: bool) -> None:
                           ["branch", "nu_x", *(radius_key(name) for name in track), "stable"], cols))
     report.file(_sweep_csv(report.out / "fig9_track_sweeps.csv", [sweeps]))
     forks = _pitchforks(diagram)
-    for paper_nu, crit, sp in zip(paper.BIFURCATION_POINTS, paper.BIFURCATION_CRITICALITY, forks):
+    at_fork = [_orbit_validity(p, sp.nu_x, p.E_ex) for sp in forks]
+    for paper_nu, crit, sp, valid in zip(paper.BIFURCATION_POINTS, paper.BIFURCATION_CRITICALITY, forks, at_fork):
         note = sp.note or ""
         report.add(f"bifurcation ν_x at E_ex = 0.010 (System A), {'lower' if paper_nu < 0.9 else 'upper'}",
                    f"{paper_nu:.4f} ({crit})", f"{sp.nu_x:.4f} ({sp.criticality or 'undetermined'})",
                    f"{sp.nu_x - paper_nu:+.4f}",
-                   f"{sp.kind}, multiplier {sp.multiplier:.3f}" + (f"; {note}" if note else ""))
+                   f"{sp.kind}, multiplier {sp.multiplier:.3f}" + (f"; {note}" if note else ""), valid)
     report.add("unstable planar interval at E_ex = 0.010 (System A)", "0.8875–0.9505",
-               _interval_text(diagram.unstable_intervals), "", "Floquet, nonplanar block")
+               _interval_text(diagram.unstable_intervals), "", "Floquet, nonplanar block",
+               " / ".join(at_fork) + " at its ends")
     if diagram.hysteresis_intervals:
         report.add("hysteresis (stable swirl and stable planar coexist)", "above 0.9505 (subcritical)",
-                   _interval_text(diagram.hysteresis_intervals), "", "between a pitchfork and a swirl fold")
+                   _interval_text(diagram.hysteresis_intervals), "", "between a pitchfork and a swirl fold",
+                   _sweeps_validity([sweeps]))
     onsets = _sweep_onsets(sweeps)
     report.add("onset of nonplanar motion, up sweep", "0.8875", f"{onsets['up']:.3f}",
-               f"{onsets['up'] - paper.BIFURCATION_POINTS[0]:+.3f}", f"sweep step {grid[1] - grid[0]:.3f}")
+               f"{onsets['up'] - paper.BIFURCATION_POINTS[0]:+.3f}", f"sweep step {grid[1] - grid[0]:.3f}",
+               _row_validity(sweeps["up"], onsets["up"]))
     report.add("onset of nonplanar motion, down sweep", "0.9505", f"{onsets['down']:.3f}",
-               f"{onsets['down'] - paper.BIFURCATION_POINTS[1]:+.3f}", f"sweep step {grid[1] - grid[0]:.3f}")
+               f"{onsets['down'] - paper.BIFURCATION_POINTS[1]:+.3f}", f"sweep step {grid[1] - grid[0]:.3f}",
+               _row_validity(sweeps["down"], onsets["down"]))
     periodic = all(sb.periodic for sb in diagram.swirl_branches)
     report.sections.append(("Bifurcation track (Fig. 9)", (
         "The swirl branches come from continuation of the nonplanar periodic orbit born at each "
@@ -377,7 +437,7 @@ def set_section(report: Report, fast: bool) -> dict:
                               ["E_ex", "nu_lo", "nu_hi"], [b.E_ex, b.nu_lo, b.nu_hi]))
         report.add(f"threshold E_ex for nonplanar motion ({name})", f"{paper.E_MIN:g}",
                    f"{b.E_min:.5f} (at ν_x = {b.nu_min:.4f})", f"× {b.E_min / paper.E_MIN:.2f}",
-                   "minimum of the bifurcation set")
+                   "minimum of the bifurcation set", _orbit_validity(preset(name), b.nu_min, b.E_min))
     return sets
 
 
@@ -416,8 +476,48 @@ def differences_section(report: Report, sets: dict, fast: bool) -> None:
               f"(× {0.010 / E_band:.2f}), where our band is {band_text}. Were the paper's E_ex scaled by the radius "
               "(F/(k a) = 2 F/(k d)), the factor would be exactly 2."]
     report.add("E_ex in our convention giving the paper's band width (calibration of the convention)", "0.010",
-               f"{E_band:.4f}", f"× {0.010 / E_band:.2f}", "labelled calibration; no coefficient changed")
+               f"{E_band:.4f}", f"× {0.010 / E_band:.2f}", "labelled calibration; no coefficient changed",
+               _worst_band_end(sets["A"], E_band))
     report.sections.append(("Why the band differs", "\n".join(lines)))
+    report.sections.append(("Where the model holds", _validity_text(b)))
+
+
+def _planar_wall_wave(params, nu_x: float, E_ex: float) -> float:
+    """Return ``η_w/a`` of the planar periodic response of ``params`` at ``(nu_x, E_ex)`` (NaN if none is found)."""
+    try:
+        return validity.of_orbit(periodic_orbit(params.replace(nu_x=nu_x, E_ex=E_ex))).max_wall_wave_over_a
+    except (ValueError, RuntimeError):
+        return math.nan
+
+
+def _forcing_at(params, nu_x: float, wall: float, E_hi: float) -> float:
+    """Return the ``E_ex`` in ``(0, E_hi]`` where the planar response at ``nu_x`` reaches ``η_w/a = wall``
+    (bisection, 1e-6), NaN if it does not by ``E_hi``."""
+    if not _planar_wall_wave(params, nu_x, E_hi) >= wall:
+        return math.nan
+    lo, hi = 0.0, E_hi
+    while hi - lo > 1e-6:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _planar_wall_wave(params, nu_x, mid) < wall else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _validity_text(bset) -> str:
+    """Return the report's section on the validity class of the comparisons (docs/model.md §11)."""
+    p, nu = bset.params, bset.nu_min
+    at_min = _planar_wall_wave(p, nu, bset.E_min)
+    limits = [_forcing_at(p, nu, w, bset.E_min) for w in validity.WALL_LIMITS]
+    reach = ", ".join(f"η_w/a = {w:g} at E_ex = {E:.5f}" for w, E in zip(validity.WALL_LIMITS, limits)
+                      if math.isfinite(E))
+    return (f"The last column of the table classifies where each comparison is made. At System A's most sensitive "
+            f"frequency, ν_x = {nu:.4f}, the planar wave reaches {reach or 'neither limit below E_min'}; nonplanar "
+            f"motion first appears at E_ex = {bset.E_min:.5f}, where the planar wall wave is already "
+            f"η_w/a = {at_min:.2f}. So in this model the synchronous Hopf bifurcation of System A sits at the edge of "
+            "the weakly nonlinear range, and every nonlinear comparison with the paper at its E_ex = 0.010 is made "
+            "outside it (the table's last column gives each wall wave): the paper's band edges, threshold and swirl "
+            "amplitudes are compared where neither the paper's model nor ours can be expected to hold "
+            "quantitatively. The linear quantities (ν_n, ν_a, ν_b) are inside by construction; the Fig. 11 rows "
+            "count System B's sweep rows in each class.")
 
 
 def _width_crossing(bset, target: float) -> float:
@@ -438,11 +538,15 @@ def write_report(report: Report, path: Path | None = None) -> Path:
     lines = ["# Reproduction report", "",
              "Generated by `slosh reproduce" + (" --fast" if report.fast else "") + "`. Every number below is "
              "computed by slosh_core from the tank geometry; nothing is fitted to the paper.", "",
-             "| quantity | paper | ours | difference | note |", "|---|---|---|---|---|"]
+             "The last column is the model's validity class (docs/model.md §11) where each comparison is made: "
+             "`inside` / `marginal` / `outside` from the largest wall wave η_w/a (≤ 0.15 / ≤ 0.30 / beyond) "
+             "and slope; over the settled tail of a run, one period of a planar orbit (at a bifurcation point, at "
+             "E_min), or an upper bound (≤) over sweep rows.", "",
+             "| quantity | paper | ours | difference | note | model validity |", "|---|---|---|---|---|---|"]
     def cell(text: str) -> str:
         return str(text).replace("|", "\\|")
 
-    lines += ["| " + " | ".join(cell(c) for c in (r.quantity, r.paper, r.ours, r.difference, r.note)) + " |"
+    lines += ["| " + " | ".join(cell(c) for c in (r.quantity, r.paper, r.ours, r.difference, r.note, r.validity)) + " |"
               for r in report.rows]
     for heading, text in report.sections:
         lines += ["", f"## {heading}", "", text]

@@ -39,10 +39,17 @@ def test_report_table_filled(reproduction):
     assert len(claims) == 7 and all(re.search(r"\| (true|false) \|", r) for r in claims)
     for row in rows:
         cells = [c.strip() for c in re.split(r"(?<!\\)\|", row.strip()[1:-1])]
-        assert len(cells) == 5 and cells[0] and cells[1] and cells[2], row
+        assert len(cells) == 6 and cells[0] and cells[1] and cells[2], row
+        # the model's validity class where the comparison is made (docs/model.md §11)
+        assert cells[5].split()[0] in ("inside", "marginal", "outside"), row
+        if cells[0].startswith(("ν_a", "ν_b")):
+            assert cells[5] == "inside (linear limit)", row
+        if cells[0].startswith(("example 2", "bifurcation ν_x at E_ex = 0.010")):
+            assert not cells[5].startswith("inside"), row
     assert re.search(r"\| ν_a \(B\) \| 0\.6617 \| 0\.6617", text)
     for quantity in ("bifurcation ν_x at E_ex = 0.010 (System A), lower", "threshold E_ex for nonplanar motion (A)",
                      "onset of nonplanar motion, up sweep", "onset of nonplanar motion, down sweep",
                      "calibration of the convention"):
         assert quantity in text, quantity
+    assert "## Where the model holds" in text
     assert "## Why the band differs" in text and "![fig9_track](fig9_track.png)" in text
