@@ -38,6 +38,7 @@ from slosh_core import (
     linear_frequencies,
     sweep_many,
 )
+from slosh_core.bifurcation.plane_validity import ValidityMap, planar_validity_map
 from slosh_core.linear import LinearFrequencies
 from slosh_core.paper import FIG11_NU, FIG11_SETTINGS, LARGE_DAMPER, SMALL_DAMPER
 from slosh_core.progress import Progress, as_progress
@@ -47,6 +48,9 @@ from .jobs import SharedResults
 COMPARISONS = {"none": "This system only", "baffle": "Baffle on / off",
                "damper": f"ζ_x {SMALL_DAMPER:g} / {LARGE_DAMPER:g}", "fig11": "Fig. 11: all four"}
 """One-click comparisons of the Response tab: overlaid sweeps of variants of the current parameters."""
+
+VALIDITY_NU_POINTS, VALIDITY_E_POINTS = 25, 10
+"""Grid of the set plane's validity map (planar orbits by batched shooting: about 0.7 s for 25 × 10)."""
 
 MAX_FREQUENCIES = 401
 """Most frequencies of a dashboard sweep (the CLI takes more): keeps one student's sweep to seconds."""
@@ -278,6 +282,10 @@ class SetResult:
 
     set: BifurcationSet
     linear: LinearFrequencies
+    validity: ValidityMap | None = None
+    """The planar response's validity class over the set's plane (None if it could not be computed)."""
+    problem: str = ""
+    """Why there is no validity map, '' otherwise."""
 
 
 @dataclass(frozen=True)
@@ -306,7 +314,14 @@ class SetRequest:
             options = BifurcationSetOptions(self.E_from, self.E_to, self.E_count, nu_from=self.nu_from,
                                             nu_to=self.nu_to)
             found = bifurcation_set(self.params, options, progress=meter, cancel=cancel)
-            return SetResult(found, linear_frequencies(self.params))
+            meter.step(1, 1, "model validity over the plane")
+            try:
+                plane = planar_validity_map(self.params, np.linspace(self.nu_from, self.nu_to, VALIDITY_NU_POINTS),
+                                            np.linspace(self.E_from, self.E_to, min(self.E_count, VALIDITY_E_POINTS)),
+                                            cancel=cancel)
+            except (ValueError, RuntimeError) as exc:  # the set stands without its shading
+                return SetResult(found, linear_frequencies(self.params), None, f"no validity shading: {exc}")
+            return SetResult(found, linear_frequencies(self.params), plane)
 
         return _shared(self, compute, meter, cancel)
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slosh_core import BifurcationDiagram, BifurcationSet, SweepResults
+from slosh_core import BifurcationDiagram, BifurcationSet, SweepResults, validity
 
 Columns = dict[str, np.ndarray | list]
 
@@ -329,3 +329,91 @@ def boundary_columns(found: BifurcationSet) -> Columns:
 
 def empty_boundary_columns() -> Columns:
     return _empty(["nu", "E"])
+
+
+# ---------------------------------------------------------------------------------------- model validity
+VALIDITY_COLORS = {"marginal": "#fdb863", "outside": "#b2182b"}
+"""Shading of the frequencies and regions where the weakly nonlinear model is marginal or outside its range."""
+VALIDITY_ALPHA = {"marginal": 0.12, "outside": 0.14}
+
+
+def validity_column_names() -> list[str]:
+    return ["x0", "x1", "cls", "color", "alpha", "wall"]
+
+
+def empty_validity_strips() -> Columns:
+    return _empty(validity_column_names())
+
+
+def validity_strips(results: SweepResults) -> Columns:
+    """Return the frequency strips where the sweep rows of ``results`` are ``marginal`` or ``outside`` the model's
+    range (the worse of the up and down rows at each frequency, upper bounds from their tail maxima:
+    :func:`slosh_core.validity.of_sweep`), adjacent rows of one class merged; each strip spans half a step on
+    either side of its rows. ``wall`` is the strip's largest ``η_w/a`` bound."""
+    rank = {c: k for k, c in enumerate(validity.CLASSES)}
+    worst: dict[float, tuple[int, float]] = {}
+    for d in results:
+        for nu, v in zip(np.asarray(results[d].nu_x, dtype=float), validity.of_sweep(results[d])):
+            if v is not None:
+                r, w = worst.get(float(nu), (0, 0.0))
+                worst[float(nu)] = (max(r, rank[v.cls]), max(w, v.max_wall_wave_over_a))
+    nus = np.array(sorted(worst))
+    if nus.size == 0:
+        return empty_validity_strips()
+    half = 0.5 * (np.min(np.diff(nus)) if nus.size > 1 else 0.01)
+    strips: list[list] = []
+    for nu in nus:
+        r, w = worst[float(nu)]
+        if r == 0:
+            continue
+        if strips and strips[-1][2] == validity.CLASSES[r] and nu - half <= strips[-1][1] + 1e-12:
+            strips[-1][1], strips[-1][5] = nu + half, max(strips[-1][5], w)
+        else:
+            c = validity.CLASSES[r]
+            strips.append([nu - half, nu + half, c, VALIDITY_COLORS[c], VALIDITY_ALPHA[c], w])
+    if not strips:
+        return empty_validity_strips()
+    return {name: [s[k] for s in strips] for k, name in enumerate(validity_column_names())}
+
+
+def validity_cell_names() -> list[str]:
+    return ["left", "right", "bottom", "top", "cls", "color", "alpha", "wall"]
+
+
+def empty_validity_cells() -> Columns:
+    return _empty(validity_cell_names())
+
+
+def validity_cells(vmap) -> Columns:
+    """Return one rectangle per grid point of a :class:`~slosh_core.bifurcation.plane_validity.ValidityMap` that
+    is ``marginal`` or ``outside`` (cells reach halfway to the neighbouring grid values)."""
+    def edges(values):
+        v = np.asarray(values, dtype=float)
+        if v.size == 1:
+            return np.array([v[0] - 0.005, v[0] + 0.005])
+        mid = 0.5 * (v[1:] + v[:-1])
+        return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+
+    nu_e, E_e = edges(vmap.nu_x), edges(vmap.E_ex)
+    rows = [(nu_e[j], nu_e[j + 1], E_e[i], E_e[i + 1], c, VALIDITY_COLORS[c], VALIDITY_ALPHA[c], vmap.wall[i, j])
+            for i, row in enumerate(vmap.cls) for j, c in enumerate(row) if c in VALIDITY_COLORS]
+    if not rows:
+        return empty_validity_cells()
+    return {name: [r[k] for r in rows] for k, name in enumerate(validity_cell_names())}
+
+
+def validity_summary(vmap, found: BifurcationSet) -> str:
+    """Return one sentence on the set plane's shading: what it means and from which ``E_ex`` on the planar wave
+    leaves the model's range (Markdown)."""
+    if vmap is None:
+        return "No validity shading of the plane (see the notes)."
+    outside = [vmap.E_ex[i] for i, row in enumerate(vmap.cls) if "outside" in row]
+    where = (f"the planar wave leaves the model's range (η_w/a > {validity.WALL_LIMITS[1]:g}) from E_ex ≈ "
+             f"{min(outside):.4g} on" if outside else "the planar wave stays within the model's range on this plane")
+    at_min = ""
+    if np.isfinite(found.E_min):
+        i = int(np.argmin(np.abs(vmap.E_ex - found.E_min)))
+        j = int(np.argmin(np.abs(vmap.nu_x - found.nu_min)))
+        at_min = f"; near E_min it is {vmap.cls[i][j] or 'not computed'} (η_w/a ≈ {vmap.wall[i, j]:.2f})"
+    return (f"**Model validity**: shaded orange where the planar response is marginal, red where it is outside the "
+            f"weakly nonlinear range; {where}{at_min}.")

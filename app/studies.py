@@ -50,6 +50,8 @@ from .curves import (
     empty_region_columns,
     empty_sweep_point_columns,
     empty_swirl_columns,
+    empty_validity_cells,
+    empty_validity_strips,
     motion,
     nearest_row,
     point_columns,
@@ -57,6 +59,9 @@ from .curves import (
     sweep_lines,
     sweep_points,
     swirl_columns,
+    validity_cells,
+    validity_strips,
+    validity_summary,
 )
 from .jobs import BackgroundJob
 from .labels import LABELS
@@ -212,6 +217,8 @@ class ResponseStudy(_Study):
         """One row per case: the arrays of its up and down sweeps (drawn with ``multi_line``)."""
         self.points_source = ColumnDataSource(empty_sweep_point_columns(self.series))
         """One row per case and frequency (drawn as markers, with the hover readout)."""
+        self.validity_source = ColumnDataSource(empty_validity_strips())
+        """Frequency strips where the current system's sweep is marginal or outside the model's range."""
         self._problem = ""
         self.param.shown.objects = list(self.series.amplitudes)
         self.shown = list(self.series.amplitudes[:FIRST_SHOWN])
@@ -281,11 +288,13 @@ class ResponseStudy(_Study):
         if outcome is None:
             self.lines_source.data = empty_line_columns(series)
             self.points_source.data = empty_sweep_point_columns(series)
+            self.validity_source.data = empty_validity_strips()
         else:
             labels = [case.label for case in outcome.request.cases]
             colors = list(CASE_COLORS[:len(labels)])
             self.lines_source.data = sweep_lines(list(outcome.results), labels, colors, series)
             self.points_source.data = sweep_points(list(outcome.results), labels, colors, series)
+            self.validity_source.data = validity_strips(outcome.results[0])
 
     def _update_readout(self, *_events) -> None:
         outcome: SweepOutcome | None = self.job.result
@@ -358,6 +367,8 @@ class StabilityStudy(_Study):
         self.points_source = ColumnDataSource(empty_point_columns(self.series))
         self.track_source = ColumnDataSource(empty_sweep_point_columns(self.series))
         self.region_source = ColumnDataSource(empty_region_columns())
+        self.validity_source = ColumnDataSource(empty_validity_cells())
+        """Cells of the set's plane where the planar response is marginal or outside the model's range."""
         self.boundary_source = ColumnDataSource(empty_boundary_columns())
         self.minimum_source = ColumnDataSource({"nu": [], "E": []})
         self.linear_source = ColumnDataSource({"x": [], "name": []})
@@ -458,12 +469,15 @@ class StabilityStudy(_Study):
         outcome: StabilityOutcome | None = self.set.result
         if outcome is None:
             self.region_source.data = empty_region_columns()
+            self.validity_source.data = empty_validity_cells()
             self.boundary_source.data = empty_boundary_columns()
             self.minimum_source.data = {"nu": [], "E": []}
             self.linear_source.data = {"x": [], "name": []}
         else:
             found, linear = outcome.value.set, outcome.value.linear
             self.region_source.data = region_columns(found)
+            plane = outcome.value.validity
+            self.validity_source.data = empty_validity_cells() if plane is None else validity_cells(plane)
             self.boundary_source.data = boundary_columns(found)
             has_min = bool(np.isfinite(found.E_min))
             self.minimum_source.data = {"nu": [found.nu_min] if has_min else [], "E": [found.E_min] if has_min else []}
@@ -513,7 +527,8 @@ class StabilityStudy(_Study):
             e_min = (f"E_min = {s.E_min:.5f} at ν_x = {s.nu_min:.4f} (below it the planar response is stable at "
                      "every frequency)" if np.isfinite(s.E_min) else "E_min is not inside the E_ex range")
             lines.append(f"**Bifurcation set**, {len(s.E_ex)} values of E_ex {s.E_ex[0]:g}–{s.E_ex[-1]:g}: {e_min}.")
-            notes += list(s.notes)
+            lines.append(validity_summary(outcome.value.validity, s))
+            notes += list(s.notes) + ([outcome.value.problem] if outcome.value.problem else [])
         self.summary = "\n".join(f"- {line}" for line in lines)
         self.notes = notes
 

@@ -25,12 +25,10 @@ from functools import lru_cache
 import numpy as np
 from scipy.special import jv
 
-from .engine import integrate_lanes
 from .equations import Model, build_model
 from .integrate import simulate
 from .modes import RADIUS, bessel_prime_zero, mode_fields
 from .params import Mode, SystemParams
-from .progress import check_cancel
 from .surface import PolarGrid, surface_slope, wall_trace
 
 CLASSES = ("inside", "marginal", "outside")
@@ -159,49 +157,3 @@ def of_sweep(result) -> list[Validity | None]:
     row was not computed), from the row's tail maxima (:func:`of_amplitudes`)."""
     return [of_amplitudes(result.params, {name: values[k] for name, values in result.amplitude.items()})
             if result.status[k] == 0 else None for k in range(len(result.nu_x))]
-
-
-@dataclass(frozen=True)
-class ValidityMap:
-    """The validity of the planar periodic response over a ``(ν_x, E_ex)`` grid: ``wall[i, j]`` is ``η_w/a`` and
-    ``slope[i, j]`` the steepest slope at ``E_ex[i]``, ``nu_x[j]`` over one period (NaN where no periodic response
-    was found); ``cls`` the classes (``''`` where NaN)."""
-
-    nu_x: np.ndarray
-    E_ex: np.ndarray
-    wall: np.ndarray
-    slope: np.ndarray
-    cls: tuple[tuple[str, ...], ...]
-
-
-def planar_map(params: SystemParams, nu_x, E_ex, t_settle: float = 1000.0, dt: float = 0.1, cancel=None) -> ValidityMap:
-    """Return the :class:`ValidityMap` of the planar response of ``params`` on the grid ``nu_x × E_ex``.
-
-    Every grid point is one lane of the batched RK4 engine, started at rest in the invariant planar subspace
-    (so it stays planar, whether or not the planar response is stable), run for ``t_settle`` (transients of
-    the damped response die out: ``e^{-ζ ν t}`` ≈ e⁻³⁰ for System A), then one more forcing period of its own,
-    recorded, over which :func:`of_states` measures it. A lane that diverges gives NaN. ``cancel`` is a
-    :class:`~slosh_core.progress.CancelToken` checked between the two runs. The dashboard shades the
-    bifurcation set's plane with it.
-    """
-    nu, E = np.asarray(nu_x, dtype=float), np.sort(np.asarray(E_ex, dtype=float))
-    if nu.ndim != 1 or E.ndim != 1 or not nu.size or not E.size or not (np.all(np.isfinite(nu)) and np.all(nu > 0)
-                                                                       and np.all(np.isfinite(E)) and np.all(E >= 0)):
-        raise ValueError("nu_x and E_ex must be non-empty 1-D grids of finite values, nu_x > 0 and E_ex >= 0")
-    lanes = [params.replace(nu_x=float(f), E_ex=float(e)) for e in E for f in nu]
-    model = build_model(lanes[0])
-    y0 = np.zeros((len(lanes), 2 * model.ndof))
-    settled = integrate_lanes(lanes, y0, 0.0, int(round(t_settle / dt)), dt)
-    check_cancel(cancel, "validity map cancelled")
-    period_steps = int(math.ceil(2 * math.pi / nu.min() / dt))
-    last = integrate_lanes(lanes, settled.y, settled.t, period_steps, dt, record_every=1)
-    wall, slope = np.full(len(lanes), np.nan), np.full(len(lanes), np.nan)
-    for k, p in enumerate(lanes):
-        if settled.status[k] == 0 and last.status[k] == 0:
-            own = last.record[k, : int(math.ceil(2 * math.pi / p.nu_x / dt)) + 1, : model.ndof]
-            v = of_states(model, own)
-            wall[k], slope[k] = v.max_wall_wave_over_a, v.max_slope
-    wall, slope = wall.reshape(E.size, nu.size), slope.reshape(E.size, nu.size)
-    cls = tuple(tuple(classify(w, s).cls if math.isfinite(w) else "" for w, s in zip(wr, sr))
-                for wr, sr in zip(wall, slope))
-    return ValidityMap(nu, E, wall, slope, cls)

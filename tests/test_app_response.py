@@ -118,10 +118,13 @@ def test_the_plots_draw_the_study_sources(session):
     view = response_view(session)
     figures = [p.object for p in view.select(pn.pane.Bokeh)]
     assert len(figures) == 3  # X, q1, q2 shown; the other amplitudes are built when asked for
-    drawn = {(r.data_source, getattr(r.glyph, "y", None) or r.glyph.ys) for fig in figures for r in fig.renderers}
+    drawn = {(r.data_source, getattr(r.glyph, "y", None) or getattr(r.glyph, "ys", None)) for fig in figures
+             for r in fig.renderers}
     for name in ("X", "q1", "q2"):
         assert (session.response.lines_source, f"{name}_up") in drawn
         assert (session.response.points_source, f"{name}_down") in drawn
+    for fig in figures:  # every plot shades where the model leaves its range
+        assert any(r.data_source is session.response.validity_source for r in fig.renderers)
     session.response.shown = ["X", "q1", "q2", "eta"]
     assert len(list(view.select(pn.pane.Bokeh))) == 4
 

@@ -84,7 +84,7 @@ def test_the_bifurcation_figures_share_their_axis_models_and_keep_their_legends(
         assert legend.click_policy == "hide" and all(item.renderers for item in legend.items)
     assert legend_labels(multipliers)[-1] == legend_labels(track)[-1] == "special points"
     assert legend_labels(plane)[-1] == "current point (click to move)"
-    assert len(track.select(HoverTool)) == 3 and len(plane.select(HoverTool)) == 3
+    assert len(track.select(HoverTool)) == 3 and len(plane.select(HoverTool)) == 4  # + the validity shading
 
 
 def test_each_page_gets_its_own_axis_models(session):

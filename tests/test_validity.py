@@ -119,16 +119,18 @@ def test_cli_sweep_rows_carry_their_bound_validity(capsys, tmp_path):
     assert header[-3:] == ["wall_wave_over_a_bound", "slope_bound", "validity"]
 
 
-def test_planar_map_equals_the_periodic_orbits_validity():
-    from slosh_core.validity import planar_map
+@pytest.mark.parametrize("name", ["A", "B"])
+def test_planar_map_equals_the_periodic_orbits_validity(name):
+    from slosh_core.bifurcation.plane_validity import planar_validity_map
 
-    p = preset("A")
-    m = planar_map(p, [0.8, 0.95], [0.001, 0.004])
+    p = preset(name)
+    m = planar_validity_map(p, [0.8, 0.95], [0.001, 0.004])
     for i, E in enumerate(m.E_ex):
         for j, nu in enumerate(m.nu_x):
             v = of_orbit(periodic_orbit(p.replace(nu_x=float(nu), E_ex=float(E))))
             assert m.wall[i, j] == pytest.approx(v.max_wall_wave_over_a, rel=1e-3)
             assert m.cls[i][j] == v.cls
-    assert m.cls[0][0] == "inside" and m.cls[1][0] == "marginal"  # the class changes with the forcing
+    if name == "A":
+        assert m.cls[0][0] == "inside" and m.cls[1][0] == "marginal"  # the class changes with the forcing
     with pytest.raises(ValueError, match="non-empty 1-D grids"):
-        planar_map(p, [0.8, math.nan], [0.001])
+        planar_validity_map(p, [0.8, math.nan], [0.001])

@@ -96,6 +96,8 @@ def set_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
     follow()
     settings.param.watch(follow, ["E_from", "E_to"])
     fig = frequency_figure(x_range, "E_ex", style, height=300, y_range=E_range)
+    shading = add_glyph(fig, s.validity_source, Quad(left="left", right="right", bottom="bottom", top="top",
+                                                     fill_color="color", fill_alpha="alpha", line_color=None))
     region = add_glyph(fig, s.region_source, Quad(left="left", right="right", bottom="bottom", top="top",
                                                   fill_color=REGION_COLOR, fill_alpha=0.6, line_color=None))
     ends = add_glyph(fig, s.boundary_source, Scatter(x="nu", y="E", marker="circle", size=4, line_color=BOUNDARY_COLOR,
@@ -111,7 +113,10 @@ def set_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
     fig.add_tools(HoverTool(renderers=[ends], tooltips=[("boundary ν_x", "@nu{0.00000}"), ("E_ex", "@E{0.00000}")]))
     fig.add_tools(HoverTool(renderers=[current], tooltips=[("current ν_x", "@nu{0.0000}"), ("E_ex", "@E{0.00000}")]))
     fig.add_tools(HoverTool(renderers=[minimum], tooltips=[("E_min", "@E{0.00000}"), ("at ν_x", "@nu{0.00000}")]))
-    add_legend(fig, [("planar response unstable: swirling", [region]), ("boundary (interval ends)", [ends]),
+    fig.add_tools(HoverTool(renderers=[shading], tooltips=[("planar response", "@cls the model's range"),
+                                                           ("wall wave", "@wall{0.00} a")]))
+    add_legend(fig, [("planar response unstable: swirling", [region]),
+                  ("model range: marginal (orange), outside (red)", [shading]), ("boundary (interval ends)", [ends]),
                   ("E_min", [minimum]), ("linear frequencies ν1, ν_a, ν_b", [linear]),
                   ("current point (click to move)", [current])], location="top_left", click_policy="hide")
     return fig

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import panel as pn
 from bokeh.core.properties import field
-from bokeh.models import HoverTool, Line, MultiLine, Scatter
+from bokeh.models import HoverTool, Line, MultiLine, Scatter, VStrip
 from bokeh.plotting import figure
 
 from ..analyses import COMPARISONS, SWEEP_FIELDS
@@ -37,14 +37,17 @@ STABLE_COLOR, SWIRL_COLOR = "#000000", "#7b3294"
 KEY = ("Solid line, circles: up sweep; dashed, triangles: down sweep; filled marker: swirling (nonplanar) "
        "response, open: planar. Stability overlay (current system, from continuation): wide grey, the stable planar "
        "periodic response; wide purple, the stable swirling one; dotted where unstable; symbols, the special points "
-       "(▲ pitchfork, ■ fold, ◆ Neimark–Sacker; hover for details). The red line is the current ν_x: click a plot "
-       "to move it.")
+       "(▲ pitchfork, ■ fold, ◆ Neimark–Sacker; hover for details). Shaded bands: the current system's sweep is "
+       "marginal (orange) or outside (red) the weakly nonlinear model's range there (docs/model.md §11). The red line "
+       "is the current ν_x: click a plot to move it.")
 
 
 def amplitude_figure(session: AppSession, name: str, x_range, style: AxisStyle) -> figure:
     """Return the figure of amplitude ``name`` against ν_x: every case's up and down sweep, the overlay."""
     study, stability = session.response, session.stability
     fig = frequency_figure(x_range, f"max |{LABELS[name]}| ({LABELS.unit(name)})", style, height=220)
+    add_glyph(fig, study.validity_source, VStrip(x0="x0", x1="x1", fill_color="color", fill_alpha="alpha",
+                                                 line_color=None))
     overlay = [add_glyph(fig, source, glyph)
                for source, color in ((stability.branch_source, STABLE_COLOR), (stability.swirl_source, SWIRL_COLOR))
                for glyph in overlay_lines(name, color)]
