@@ -27,3 +27,18 @@ def system_b():
 def conservative(params):
     """Return ``params`` without damping and excitation (energy must be conserved)."""
     return params.replace(zeta=(0.0,) * len(params.zeta), zeta_x=0.0, zeta_y=0.0, E_ex=0.0, E_ey=0.0, baffle=False)
+
+
+@pytest.fixture
+def isolated_app(tmp_path, monkeypatch):
+    """A fresh result cache per dashboard test, no Dask scheduler; Panel's state and the stability memo
+    forgotten afterwards (use with ``pytestmark = pytest.mark.usefixtures("isolated_app")``)."""
+    from app.analyses import STABILITY_RESULTS  # only the dashboard's tests import the app
+    from app.testing import reset_panel_state
+
+    monkeypatch.setenv("SLOSH_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.delenv("SLOSH_SCHEDULER", raising=False)
+    STABILITY_RESULTS.clear()
+    yield
+    STABILITY_RESULTS.clear()
+    reset_panel_state()

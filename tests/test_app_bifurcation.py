@@ -15,7 +15,7 @@ from app.analyses import STABILITY_RESULTS, DiagramRequest, SetRequest
 from app.curves import split_by_stability
 from app.runner import run_inline
 from app.session import AppSession
-from app.testing import ImmediateExecutor, ManualClock, ManualExecutor, reset_panel_state
+from app.testing import ImmediateExecutor, ManualClock, ManualExecutor
 from app.views.bifurcation import bifurcation_view
 from app.views.response import response_view
 from slosh_core import (
@@ -32,13 +32,7 @@ SETTINGS = {"nu_from": 0.84, "nu_to": 0.88, "nu_step": 0.01, "t_per": 100.0, "dt
             "E_from": 0.006, "E_to": 0.012, "E_count": 3}
 
 
-@pytest.fixture(autouse=True)
-def isolated(tmp_path, monkeypatch):
-    monkeypatch.setenv("SLOSH_CACHE_DIR", str(tmp_path / "cache"))
-    STABILITY_RESULTS.clear()
-    yield
-    STABILITY_RESULTS.clear()
-    reset_panel_state()
+pytestmark = pytest.mark.usefixtures("isolated_app")
 
 
 def make_session(executor=None) -> AppSession:

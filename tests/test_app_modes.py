@@ -16,7 +16,6 @@ from bokeh.models import Scatter
 from panel.io.location import Location
 from panel.theme import Bootstrap
 
-from app.analyses import STABILITY_RESULTS
 from app.coordinates import DEFAULT_MODE_SET, dof_names_of, mode_set_label
 from app.data import column_names
 from app.jobs import LoopProgress
@@ -24,7 +23,7 @@ from app.labels import LABELS, mode_role
 from app.runner import run_inline
 from app.session import AppSession
 from app.state import AppState
-from app.testing import ImmediateExecutor, ManualClock, ManualExecutor, reset_panel_state
+from app.testing import ImmediateExecutor, ManualClock, ManualExecutor
 from app.views.bifurcation import bifurcation_view
 from app.views.controls import advanced
 from app.views.response import response_view
@@ -38,15 +37,7 @@ SMALL = {"nu_from": 0.84, "nu_to": 0.88, "nu_step": 0.01, "t_per": 100.0, "dt": 
 EIGHT = dof_names_of("8")
 
 
-@pytest.fixture(autouse=True)
-def isolated(tmp_path, monkeypatch):
-    """A fresh result cache per test; Panel's and the stability memo's state forgotten afterwards."""
-    monkeypatch.setenv("SLOSH_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.delenv("SLOSH_SCHEDULER", raising=False)
-    STABILITY_RESULTS.clear()
-    yield
-    STABILITY_RESULTS.clear()
-    reset_panel_state()
+pytestmark = pytest.mark.usefixtures("isolated_app")
 
 
 @pytest.fixture

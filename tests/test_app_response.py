@@ -21,11 +21,11 @@ from panel.io.location import Location
 
 import app.jobs as app_jobs
 import slosh_core.sweeps.runner as core_sweep
-from app.analyses import STABILITY_RESULTS, SweepRequest, comparison_cases
+from app.analyses import SweepRequest, comparison_cases
 from app.main import build_page
 from app.runner import run_inline
 from app.session import AppSession
-from app.testing import ImmediateExecutor, ManualClock, ManualExecutor, reset_panel_state
+from app.testing import ImmediateExecutor, ManualClock, ManualExecutor
 from app.views.response import response_view
 from slosh_core import Cancelled, preset, simulate, sweep_many
 from slosh_core.cache import Cache
@@ -35,15 +35,7 @@ from slosh_core.sweeps import SweepSettings, frequency_grid, sweep
 SMALL = {"nu_from": 0.84, "nu_to": 0.88, "nu_step": 0.01, "t_per": 100.0, "dt": 0.1}
 
 
-@pytest.fixture(autouse=True)
-def isolated(tmp_path, monkeypatch):
-    """A fresh result cache per test; Panel's and the stability memo's state forgotten afterwards."""
-    monkeypatch.setenv("SLOSH_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.delenv("SLOSH_SCHEDULER", raising=False)
-    STABILITY_RESULTS.clear()
-    yield
-    STABILITY_RESULTS.clear()
-    reset_panel_state()
+pytestmark = pytest.mark.usefixtures("isolated_app")
 
 
 def make_session(executor=None, **settings) -> AppSession:

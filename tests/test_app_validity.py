@@ -4,23 +4,15 @@ slosh_core.validity says of the same results."""
 import numpy as np
 import pytest
 
-from app.analyses import STABILITY_RESULTS
 from app.curves import validity_cells, validity_strips
 from app.runner import run_inline
 from app.session import AppSession
-from app.testing import ImmediateExecutor, ManualClock, reset_panel_state
+from app.testing import ImmediateExecutor, ManualClock
 from slosh_core import SweepSettings, preset, sweep
 from slosh_core.bifurcation.plane_validity import planar_validity_map
 from slosh_core.validity import of_sweep
 
-
-@pytest.fixture(autouse=True)
-def isolated(tmp_path, monkeypatch):
-    monkeypatch.setenv("SLOSH_CACHE_DIR", str(tmp_path / "cache"))
-    STABILITY_RESULTS.clear()
-    yield
-    STABILITY_RESULTS.clear()
-    reset_panel_state()
+pytestmark = pytest.mark.usefixtures("isolated_app")
 
 
 def test_strips_cover_exactly_the_rows_beyond_the_range():
