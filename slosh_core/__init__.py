@@ -27,9 +27,7 @@ from .progress import Cancelled, CancelToken, Progress, TqdmProgress
 from .surface import CrestMotion, PolarGrid, crest_motion, free_surface, wall_trace
 from .sweeps import SweepResult, SweepResults, SweepSettings, frequency_grid, sweep, sweep_many
 from .validity import Validity
-
-MODEL_VERSION = "1"
-"""Changes whenever the numerics change, so that cached results of an older model are not reused."""
+from .versions import MODEL_VERSION
 
 __all__ = [
     "CrestMotion",

@@ -7,7 +7,7 @@ Python/NumPy version and a damaged entry is *detected* (zip checksum, header key
 treated as missing: :meth:`Cache.get` returns None, deletes it, and the caller recomputes. Callers build
 keys with :func:`make_key` from a JSON-ready description that must include every input of the result
 (for sweeps: the full parameter set, the grid, the direction, the solver settings and
-:data:`MODEL_VERSION` / ``KERNEL_VERSION``).
+:data:`~slosh_core.versions.MODEL_VERSION` / ``KERNEL_VERSION``).
 
 Computing something once (:meth:`Cache.claim`):
 

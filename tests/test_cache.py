@@ -79,7 +79,7 @@ def test_key_covers_parameters_settings_grid_and_model_version(tmp_path, counter
         before = counter["lane_frequencies"]
         sweep(p, grid, SweepSettings(direction="up", **kw), cache=cache)
         assert counter["lane_frequencies"] == before + len(grid)
-    monkeypatch.setattr(slosh_core, "MODEL_VERSION", slosh_core.MODEL_VERSION + "-next")
+    monkeypatch.setattr(slosh_core.versions, "MODEL_VERSION", slosh_core.versions.MODEL_VERSION + "-next")
     before = counter["lane_frequencies"]
     sweep(preset("A"), GRID, UP, cache=cache)
     assert counter["lane_frequencies"] == before + len(GRID)

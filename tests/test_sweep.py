@@ -185,7 +185,7 @@ def test_cli_sweep_json_shape_and_csv(capsys, tmp_path):
     assert data["params"]["baffle"] is True and data["params"]["zeta_x"] == 0.15
     assert [r["nu_x"] for r in data["up"]] == [0.8, 0.81, 0.82] and [r["nu_x"] for r in data["down"]] == [0.82, 0.81, 0.8]
     for r in data["up"] + data["down"]:
-        assert set(r) == {"nu_x", "X", "q1", "q2", "q3", "q4", "q5", "eta", "r2", "r5", "planar", "stopped"}
+        assert set(r) == {"nu_x", "X", "q1", "q2", "q3", "q4", "q5", "eta", "r2", "r5", "planar", "stopped", "validity"}
         assert isinstance(r["planar"], bool) and r["q1"] > 0
     lines = csv_file.read_text().splitlines()
     assert lines[0].startswith("direction,nu_x,X,q1") and len(lines) == 7

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import versions
 from ..arrays import read_only
 from ..cache import Cache, make_key
 from ..kernels import KERNEL_VERSION, STATUS
@@ -24,8 +25,6 @@ from .results import SweepResult
 
 def lane_key(params: SystemParams, grid: np.ndarray, direction: str, s: SweepSettings) -> str:
     """Return the cache key of the complete lane of ``params`` over ``grid`` (in sweep order) in ``direction``."""
-    from .. import MODEL_VERSION  # looked up per call: a changed model version must change the key
-
     p = params.to_dict()
     p.pop("nu_x")  # the grid sets the excitation frequency
     description = {
@@ -34,7 +33,7 @@ def lane_key(params: SystemParams, grid: np.ndarray, direction: str, s: SweepSet
         "direction": direction,
         "settings": {"t_per": s.t_per, "dt": s.dt, "seed": s.seed, "tail_fraction": s.tail_fraction,
                      "amplitude_bound": s.amplitude_bound, "on_stop": s.on_stop, "phase": s.phase},
-        "model_version": MODEL_VERSION,
+        "model_version": versions.MODEL_VERSION,  # looked up per call: a new version, a new key
         "kernel_version": KERNEL_VERSION,
     }
     return make_key("sweep", description)
