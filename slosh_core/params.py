@@ -36,8 +36,9 @@ BAFFLE_FORMULA_NAMES = ("paper", "handbook")
 
 The names of these two registries live here, not the registries themselves: this module is the bottom of
 the import graph (coefficients.py and baffle.py import it) and stays light, so it validates
-:class:`SystemParams` against plain names; callers that list choices (CLI, app) read the registries.
-Tests check that each registry's keys equal its names here."""
+:class:`SystemParams` against plain names. The CLI lists its choices from the registries; the app, which builds
+its widgets without importing the numerics, from these names. Tests check that each registry's keys equal its
+names here."""
 
 
 def _check_range(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> None:
