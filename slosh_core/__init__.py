@@ -18,7 +18,8 @@ from .bifurcation import (
 )
 from .coefficients import SloshCoefficients, slosh_coefficients
 from .continuation import ContinuationOptions, SpecialPoint
-from .equations import Model, ModelError, build_model, energy, mass_matrix
+from .equations import Model, build_model, energy, mass_matrix
+from .errors import ModelError
 from .integrate import IntegrationError, SimulationResult, simulate
 from .linear import LinearFrequencies, linear_frequencies
 from .params import DEFAULT_MODES, MODE_SETS, PRESETS, SystemParams, preset

@@ -16,11 +16,8 @@ import numpy as np
 
 from .baffle import miles_gain, primary_envelope
 from .coefficients import SloshCoefficients, frozen_array, slosh_coefficients
+from .errors import ModelError
 from .params import SystemParams
-
-
-class ModelError(ValueError):
-    """The state left the model's domain: the mass matrix is not positive definite or a value is not finite."""
 
 
 @dataclass(frozen=True)
@@ -183,19 +180,19 @@ def acceleration(model: Model, P: np.ndarray, V: np.ndarray, t: float) -> np.nda
     try:
         return np.linalg.solve(mass_matrix(model, P), forces(model, P, V, t))
     except np.linalg.LinAlgError as exc:
-        raise ModelError(f"the mass matrix is singular at t = {t:.6g}") from exc
+        raise ModelError(f"the mass matrix is singular at t = {t:.6g}", t) from exc
 
 
 def check_state(model: Model, P: np.ndarray, V: np.ndarray, t: float) -> None:
     """Raise :class:`ModelError` naming ``t`` if the state is not finite or ``M(P)`` is not positive definite."""
     if not (np.all(np.isfinite(P)) and np.all(np.isfinite(V))):
-        raise ModelError(f"the state stopped being finite at t = {t:.6g} (the response diverged)")
+        raise ModelError(f"the state stopped being finite at t = {t:.6g} (the response diverged)", t)
     try:
         np.linalg.cholesky(mass_matrix(model, P))
     except np.linalg.LinAlgError as exc:
         raise ModelError(
             f"the mass matrix M(P) stopped being positive definite at t = {t:.6g}: the amplitude is beyond "
-            f"the {model.params.truncation!r} expansion's validity (max |q| = {np.max(np.abs(P)):.3g} d)"
+            f"the {model.params.truncation!r} expansion's validity (max |q| = {np.max(np.abs(P)):.3g} d)", t
         ) from exc
 
 

@@ -9,10 +9,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import DOP853
 
 from .engine import AMPLITUDE_BOUND, integrate_lanes
-from .equations import Model, ModelError, acceleration, build_model, check_state, mass_matrix, wall_height
+from .equations import Model, acceleration, build_model, check_state, mass_matrix, wall_height
+from .errors import ModelError
 from .kernels import STATUS
 from .params import SystemParams
 
@@ -23,8 +24,7 @@ class IntegrationError(ModelError):
     """Integration stopped: ``t`` is when, ``cause`` why, ``partial`` the history up to then."""
 
     def __init__(self, message: str, t: float, cause: str, partial: SimulationResult | None = None):
-        super().__init__(message)
-        self.t = t
+        super().__init__(message, t)
         self.cause = cause
         self.partial = partial
 
@@ -106,7 +106,7 @@ def _guard(model: Model, y: np.ndarray, t: float, bound: float) -> None:
     if big > bound:
         name = model.dof_names[int(np.argmax(np.abs(y[:n])))]
         raise ModelError(
-            f"the response diverged at t = {t:.6g}: |{name}| = {big:.3g} d exceeds the bound {bound:g} d"
+            f"the response diverged at t = {t:.6g}: |{name}| = {big:.3g} d exceeds the bound {bound:g} d", t
         )
 
 
@@ -176,36 +176,42 @@ def _explain_step_failure(model: Model, t: float, y: np.ndarray, message: str) -
 
 
 def _dop853(run: _Run):
-    model, y0, t_start, t_end = run.model, run.y0, run.t_start, run.t_end
+    """Step scipy's DOP853 by hand, sampling its dense output at every ``dt`` (as ``solve_ivp(t_eval=…)``).
+
+    Every evaluation of the right-hand side is guarded (:func:`_guard`, a function of that state alone):
+    the first state outside the model's domain or beyond ``run.bound`` stops the run there, keeping the
+    samples of the steps accepted before it. A collapsed step size stops it too (:func:`_explain_step_failure`).
+    """
+    model, t_start, t_end = run.model, run.t_start, run.t_end
     f = _rhs(model)
-    n_out = int(round((t_end - t_start) / (run.dt * run.record_every)))
-    t_eval = np.linspace(t_start, t_end, n_out + 1)
-    failure = {}
-    last = {}
 
     def guarded(t, y):
-        last["t"], last["y"] = t, y
-        try:
-            _guard(model, y, t, run.bound)
-            return f(t, y)
-        except ModelError as exc:
-            failure.setdefault("at", (t, str(exc)))
-            return np.zeros_like(y)
+        _guard(model, y, t, run.bound)
+        return f(t, y)
 
-    def stop(t, y):
-        return -1.0 if failure else 1.0
+    n_out = int(round((t_end - t_start) / (run.dt * run.record_every)))
+    t_eval = np.linspace(t_start, t_end, n_out + 1)
+    ts, ys = [], []
+    filled = 0
 
-    stop.terminal = True
-    sol = solve_ivp(guarded, (t_start, t_end), y0, method="DOP853", t_eval=t_eval, rtol=run.rtol, atol=run.atol,
-                    events=stop)
-    ts, ys = sol.t, sol.y.T
-    if failure:
-        t_fail = failure["at"][0]
-        keep = ts < t_fail
-        return ts[keep], ys[keep], failure["at"]
-    if sol.status < 0:
-        return ts, ys, (last["t"], _explain_step_failure(model, last["t"], last["y"], sol.message))
-    return ts, ys, None
+    def samples():
+        return (np.concatenate(ts), np.vstack(ys)) if ts else (t_eval[:0], np.empty((0, run.y0.size)))
+
+    try:
+        solver = DOP853(guarded, t_start, run.y0, t_end, rtol=run.rtol, atol=run.atol)
+        while solver.status == "running":
+            t_before, y_before = solver.t, solver.y
+            message = solver.step()
+            if solver.status == "failed":
+                return (*samples(), (t_before, _explain_step_failure(model, t_before, y_before, message)))
+            upto = np.searchsorted(t_eval, solver.t, side="right")
+            if upto > filled:
+                ts.append(t_eval[filled:upto])
+                ys.append(solver.dense_output()(t_eval[filled:upto]).T)
+                filled = upto
+    except ModelError as exc:
+        return (*samples(), (exc.t, str(exc)))
+    return (*samples(), None)
 
 
 def _rk4_compiled(run: _Run):

@@ -34,6 +34,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
+from .errors import ModelError
 from .progress import (  # noqa: F401  (re-exported: the names jobs has always offered)
     CallbackProgress,
     Cancelled,
@@ -230,7 +231,8 @@ def run_round(executor, fn: Callable, tasks: Sequence[tuple], timeout: float | N
     """Run ``fn(*args)`` for every ``args`` of ``tasks`` on ``executor``; return the results in order.
 
     A Python error in a task re-raises as :class:`WorkerError` (chained to the original, whose type and
-    message it names) unless it is a ``ValueError`` of the caller's input, which passes through; a dead
+    message it names) unless it is a ``ValueError`` of the caller's input or a :class:`~slosh_core.errors.ModelError` (a
+    diverged response), which pass through; a dead
     worker (process pool broken, Dask ``KilledWorker``) raises :class:`WorkerError`; after ``timeout``
     seconds without a result, ``WorkerError`` too.
     """
@@ -244,7 +246,7 @@ def run_round(executor, fn: Callable, tasks: Sequence[tuple], timeout: float | N
             executor.reset()
         raise WorkerError(f"a worker process died while running {fn.__name__} (killed or crashed; "
                           "the pool is restarted for the next job)") from exc
-    except (Cancelled, ValueError):
+    except (Cancelled, ValueError, ModelError):
         raise
     except Exception as exc:
         for f in futures:

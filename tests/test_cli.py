@@ -73,6 +73,15 @@ def test_bad_value_exits_2_with_one_line(capsys, argv, fragment):
     assert code == 2 and fragment in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
+@pytest.mark.parametrize("method", list(METHODS))
+def test_a_diverging_run_exits_3_with_one_line_for_every_method(capsys, method):
+    # issue 16: with --method dop853 this exited 2 ("f(a) and f(b) must have different signs"), as if bad input
+    code, out, err = run(capsys, "simulate", "--preset", "A", "--E-ex", "0.5", "--nu-x", "0.9", "--t-end", "50",
+                         "--method", method)
+    assert code == 3 and err.startswith("slosh simulate: integration stopped: ") and "t = " in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
 def test_console_script_runs_as_subprocess():
     proc = subprocess.run([sys.executable, "-m", "slosh_core.cli", "linear", "--E-ex", "abc"],
                           capture_output=True, text=True)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from slosh_core import IntegrationError, build_model, energy, preset, simulate
+from slosh_core import IntegrationError, ModelError, build_model, energy, preset, simulate
 from slosh_core.integrate import ENGINES, METHODS
 
 from .conftest import conservative
@@ -106,6 +106,31 @@ def test_error_reported_without_raising_on_request():
 def test_diverging_response_is_reported():
     with pytest.raises(IntegrationError, match="diverged"):
         simulate(preset("A"), t_end=5.0, dt=0.1, initial={"X": 3.0})
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_every_method_reports_a_diverging_forced_response(method):
+    # issue 16: DOP853 used to end in scipy's "f(a) and f(b) must have different signs" (a stop event whose
+    # sign came from a side effect); every method must stop with IntegrationError and the history so far
+    with pytest.raises(IntegrationError, match="positive definite|diverged") as info:
+        simulate(preset("A", E_ex=0.5, nu_x=0.9), t_end=50.0, dt=0.1, method=method)
+    err = info.value
+    assert 0 < err.t < 50 and "t = " in str(err)
+    assert err.partial is not None and len(err.partial.t) > 1 and err.partial.t[-1] <= err.t
+    assert np.all(np.isfinite(err.partial.P))
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_every_method_reports_a_coordinate_beyond_the_bound(method):
+    with pytest.raises(IntegrationError, match="diverged") as info:
+        simulate(preset("A"), t_end=5.0, dt=0.1, initial={"X": 3.0}, method=method)
+    assert info.value.t <= 0.1 + 1e-12
+
+
+def test_a_diverged_response_is_not_bad_input():
+    # "the state left the model's domain" is a runtime outcome (CLI exit 3), not a ValueError (exit 2)
+    assert not issubclass(ModelError, ValueError) and issubclass(ModelError, RuntimeError)
+    assert issubclass(IntegrationError, ModelError) and not issubclass(IntegrationError, ValueError)
 
 
 @pytest.mark.parametrize("method", list(METHODS))

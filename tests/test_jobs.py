@@ -7,7 +7,7 @@ import threading
 import numpy as np
 import pytest
 
-from slosh_core import preset
+from slosh_core import ModelError, preset
 from slosh_core.jobs import (
     CallbackProgress,
     Cancelled,
@@ -106,6 +106,16 @@ def test_a_dead_worker_process_is_an_error_not_a_hang_and_the_pool_recovers():
         assert run_round(ex, operator.add, [(1, 2)], timeout=60) == [3]
     finally:
         ex.close()
+
+
+def _diverge(t):
+    raise ModelError(f"the response diverged at t = {t:g}", t)
+
+
+def test_a_diverged_response_in_a_task_passes_through():
+    with pytest.raises(ModelError, match="diverged") as info:
+        run_round(ThreadExecutor(), _diverge, [(4.2,)])
+    assert info.value.t == 4.2
 
 
 def test_a_python_error_in_a_task_names_it():
