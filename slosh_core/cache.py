@@ -19,16 +19,27 @@ Computing something once (:meth:`Cache.claim`):
   lives and renews; if the owner dies, its lease runs out within ``lease`` seconds and a waiter takes
   over, resuming from the owner's last stored partial piece. If an owner stalls longer than ``lease``
   between renewals, a second process may compute the same piece; results are deterministic, so the only
-  cost is the duplicated work.
+  cost is the duplicated work. An owner on this host whose process is gone (``kill -9``) is detected by
+  its pid and its lease broken at once instead of waited out; an owner on another host is only seen to
+  be gone when its lease runs out (:meth:`Cache.holder` says who and when, for the waiter's message).
+
+Faults heal by themselves: an index (``cache.db``) that SQLite cannot read as a database is moved aside
+to ``cache.db.corrupt-<UTC timestamp>-<pid>`` (kept for inspection) and a new one is made, with one
+``RuntimeWarning``; a full disk (:func:`is_full`) makes the call that meets it run without the cache
+(its caller warns) and the next call tries the cache again.
 """
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import io
 import json
+import math
 import os
+import sqlite3
 import threading
+import time
 import uuid
 import warnings
 from concurrent.futures import Future
@@ -90,11 +101,9 @@ class Cache:
 
     def __init__(self, directory: str | os.PathLike | None = None, size_limit: int = 2**30,
                  lease: float = DEFAULT_LEASE) -> None:
-        import diskcache
-
         self.directory = Path(directory) if directory is not None else default_directory()
         self.directory.mkdir(parents=True, exist_ok=True)
-        self._dc = diskcache.Cache(str(self.directory), size_limit=size_limit, timeout=60)
+        self._dc = _open_index(self.directory, size_limit)
         self.lease = float(lease)
         self.owner = f"{os.uname().nodename}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
 
@@ -155,7 +164,8 @@ class Cache:
     def claim(self, key: str) -> tuple[str, Future | None]:
         """Try to become the one computing ``key``.
 
-        Returns ``('owner', future)``: compute, then :meth:`finish` (or :meth:`fail`) with ``future``;
+        Returns ``('owner', future)``: compute, then :meth:`finish` (or :meth:`fail`) with ``future`` (also
+        when the disk is too full to write the lease: then only this process's callers are deduplicated);
         ``('thread', future)``: another thread of this process computes it, wait on ``future``;
         ``('process', None)``: another process holds the lease, poll :meth:`get` / :meth:`claim` again.
         """
@@ -164,20 +174,24 @@ class Cache:
             found = Cache._inflight.get(ident)
             if found is not None:
                 return "thread", found
-            if not self._dc.add(self._lease_key(key), self.owner, expire=self.lease, retry=True):
+            if not self._take_lease(key):
                 return "process", None
             future: Future = Future()
             Cache._inflight[ident] = future
             return "owner", future
 
     def renew(self, keys) -> None:
-        """Extend this owner's leases of ``keys`` by another ``lease`` seconds."""
+        """Extend this owner's leases of ``keys`` by another ``lease`` seconds (none on a full disk: they expire)."""
         for key in keys:
             lk = self._lease_key(key)
-            if self._dc.get(lk, retry=True) == self.owner:
-                self._dc.touch(lk, expire=self.lease, retry=True)
-            else:  # expired and possibly taken: take it back if it is free
-                self._dc.add(lk, self.owner, expire=self.lease, retry=True)
+            try:
+                if self._dc.get(lk, retry=True) == self.owner:
+                    self._dc.touch(lk, expire=self.lease, retry=True)
+                else:  # expired and possibly taken: take it back if it is free
+                    self._dc.add(lk, self.owner, expire=self.lease, retry=True)
+            except sqlite3.OperationalError as exc:
+                if not is_full(exc):
+                    raise
 
     def finish(self, key: str, future: Future, value=None) -> None:
         """Release the claim of ``key`` and resolve its in-process waiters with ``value``."""
@@ -200,9 +214,94 @@ class Cache:
         except Exception:  # noqa: BLE001 - a lease left behind expires by itself
             pass
 
+    def holder(self, key: str) -> tuple[str, float] | None:
+        """Return ``(owner, seconds until its lease runs out)`` of the lease on ``key``, or None if it is free.
+
+        ``owner`` is ``'host:pid:tag'``.
+        """
+        try:
+            owner, expires = self._dc.get(self._lease_key(key), default=None, expire_time=True, retry=True)
+        except Exception:  # noqa: BLE001 - an unreadable lease is reported as free; the next claim retries
+            return None
+        if owner is None:
+            return None
+        return str(owner), (math.inf if expires is None else max(0.0, expires - time.time()))
+
+    def _take_lease(self, key: str) -> bool:
+        """Add this owner's lease on ``key``, breaking a lease whose owner process on this host is gone;
+        return whether this owner holds it (True as well when the disk is too full to write it)."""
+        lk = self._lease_key(key)
+        try:
+            if self._dc.add(lk, self.owner, expire=self.lease, retry=True):
+                return True
+            with self._dc.transact(retry=True):
+                owner = self._dc.get(lk)
+                if owner is None or not _owner_is_dead(str(owner)):
+                    return False
+                self._dc.delete(lk)
+            return self._dc.add(lk, self.owner, expire=self.lease, retry=True)
+        except sqlite3.OperationalError as exc:
+            if is_full(exc):
+                return True
+            raise
+
     @staticmethod
     def _lease_key(key: str) -> str:
         return "lease/" + key
+
+
+def is_full(exc: BaseException) -> bool:
+    """Return whether ``exc`` says the disk (or the database) is full: ``ENOSPC``/``EDQUOT`` or SQLite's
+    "database or disk is full"."""
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return True
+    return isinstance(exc, sqlite3.OperationalError) and "full" in str(exc)
+
+
+def _owner_is_dead(owner: str) -> bool:
+    """Return whether the owner ``'host:pid:tag'`` of a lease is a process of this host that no longer exists."""
+    host, _, rest = owner.partition(":")
+    pid = rest.partition(":")[0]
+    if host != os.uname().nodename or not pid.isdigit():
+        return False
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return True
+    except OSError:  # alive but another user's (EPERM), or a pid this platform cannot check
+        return False
+    return False
+
+
+def _open_index(directory: Path, size_limit: int):
+    """Return the ``diskcache.Cache`` at ``directory``; an index SQLite cannot read (not a database,
+    malformed) is moved aside to ``cache.db.corrupt-<UTC timestamp>-<pid>``, with one warning, and a new one made."""
+    import diskcache
+
+    def open_():
+        dc = diskcache.Cache(str(directory), size_limit=size_limit, timeout=60)
+        try:
+            len(dc)  # reads the index: a damaged one fails here if not already on opening
+        except BaseException:
+            dc.close()
+            raise
+        return dc
+
+    try:
+        return open_()
+    except sqlite3.DatabaseError as exc:
+        if isinstance(exc, sqlite3.OperationalError):  # locked, full, unopenable: not damage
+            raise
+        stamp = f"{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}-{os.getpid()}"
+        kept = directory / f"cache.db.corrupt-{stamp}"
+        for suffix in ("", "-wal", "-shm"):
+            try:
+                os.replace(directory / f"cache.db{suffix}", directory / f"cache.db{suffix}.corrupt-{stamp}")
+            except FileNotFoundError:  # no journal, or another process moved it first
+                pass
+        warnings.warn(f"the result cache index in {directory} was unreadable ({exc}); it was moved to {kept} "
+                      "and a new, empty index was made", RuntimeWarning, stacklevel=2)
+        return open_()
 
 
 def resolve_cache(cache=None, cache_dir: str | os.PathLike | None = None) -> Cache | None:
@@ -210,7 +309,8 @@ def resolve_cache(cache=None, cache_dir: str | os.PathLike | None = None) -> Cac
     None → the cache at ``cache_dir`` (or :func:`default_directory`).
 
     An explicit ``cache_dir`` that cannot be opened raises ``ValueError``; if the *default* location
-    cannot be opened (read-only home, …), a warning is issued and the work runs without a cache.
+    cannot be opened (read-only home, …), or the disk is full (:func:`is_full`), a warning is issued and
+    the work runs without a cache (a full disk: for this call; the next one tries again).
     """
     if cache is False:
         return None
@@ -221,6 +321,10 @@ def resolve_cache(cache=None, cache_dir: str | os.PathLike | None = None) -> Cac
         try:
             return _open(directory)
         except Exception as exc:  # noqa: BLE001 - OSError, sqlite3 errors, diskcache timeouts
+            if is_full(exc):
+                warnings.warn(f"the result cache at {directory} cannot be opened: {exc}; this call runs without "
+                              "a cache", RuntimeWarning, stacklevel=3)
+                return None
             if cache_dir is not None:
                 raise ValueError(f"cache_dir = {str(cache_dir)!r} cannot be used: {exc}") from exc
             warnings.warn(f"the result cache at {directory} cannot be used ({exc}); running without a cache",

@@ -1,8 +1,15 @@
 """Persistent sweep cache: hits, keys, corrupt entries, computing once (threads, processes), cancel and resume."""
 
+import logging
 import multiprocessing
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
 import threading
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -233,3 +240,132 @@ def test_a_cache_that_cannot_store_warns_and_the_sweep_still_returns(tmp_path, m
     not_a_dir.write_text("x")
     with pytest.raises(ValueError, match="cache_dir"):
         sweep(preset("A"), GRID, UP, cache_dir=not_a_dir)
+
+
+# -- faults heal by themselves (issue 16) ------------------------------------------------------------
+
+def _fill(directory):
+    """Store the UP sweep of GRID in ``directory``; return it."""
+    cache = Cache(directory)
+    res = sweep(preset("A"), GRID, UP, cache=cache)
+    cache.close()
+    return res
+
+
+def _runtime_warnings(record, fragment):
+    return [w for w in record if issubclass(w.category, RuntimeWarning) and fragment in str(w.message)]
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated"])
+def test_a_corrupt_index_is_moved_aside_and_rebuilt_with_one_warning(tmp_path, counter, damage):
+    first = _fill(tmp_path)
+    db = tmp_path / "cache.db"
+    data = db.read_bytes()
+    bad = b"not a database " * 1000 if damage == "garbage" else data[: len(data) // 2]
+    db.write_bytes(bad)
+    n = counter["lane_frequencies"]
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        res = sweep(preset("A"), GRID, UP, cache_dir=tmp_path)  # used to fail: "not a database" / "malformed"
+        again = sweep(preset("A"), GRID, UP, cache_dir=tmp_path)
+    assert len(_runtime_warnings(record, "moved")) == 1 and len(record) == 1
+    (kept,) = tmp_path.glob("cache.db.corrupt-*")
+    assert kept.read_bytes() == bad  # kept for inspection
+    assert counter["lane_frequencies"] == n + len(GRID)  # recomputed once, then from the rebuilt index
+    _same(first, res)
+    _same(first, again)
+
+
+def test_a_full_disk_runs_that_call_uncached_and_the_next_call_uses_the_cache(tmp_path, counter, monkeypatch):
+    import diskcache
+
+    def full(*args, **kwargs):
+        raise sqlite3.OperationalError("database or disk is full")
+
+    cache = Cache(tmp_path)
+    reference = sweep(preset("A"), GRID, UP, cache=False)
+    n = counter["lane_frequencies"]
+    with monkeypatch.context() as m:  # storing fails
+        m.setattr(diskcache.Cache, "set", full)
+        with warnings.catch_warnings(record=True) as record:
+            warnings.simplefilter("always")
+            res = sweep(preset("A"), GRID, UP, cache=cache)
+    assert len(record) == 1 and "could not store" in str(record[0].message) and "full" in str(record[0].message)
+    _same(reference, res)
+    assert not _keys(cache) and not _keys(cache, "lease/")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _same(reference, sweep(preset("A"), GRID, UP, cache=cache))  # space is back: stored again …
+        _same(reference, sweep(preset("A"), GRID, UP, cache=cache))  # … and read back
+    assert counter["lane_frequencies"] == n + 2 * len(GRID) and len(_keys(cache)) == 1
+
+
+def test_a_full_disk_when_taking_a_lease_still_runs(tmp_path, counter, monkeypatch):
+    import diskcache
+
+    def full(*args, **kwargs):
+        raise sqlite3.OperationalError("database or disk is full")
+
+    monkeypatch.setattr(diskcache.Cache, "add", full)
+    res = sweep(preset("A"), GRID, UP, cache=Cache(tmp_path))  # used to raise "database or disk is full"
+    _same(sweep(preset("A"), GRID, UP, cache=False), res)
+
+
+def test_a_full_disk_when_opening_runs_uncached_then_recovers(tmp_path, counter, monkeypatch):
+    import diskcache
+
+    def full(*args, **kwargs):
+        raise sqlite3.OperationalError("database or disk is full")
+
+    directory = tmp_path / "full"
+    with monkeypatch.context() as m:
+        m.setattr(diskcache.Cache, "__init__", full)
+        with pytest.warns(RuntimeWarning, match="disk is full.*without a cache"):
+            res = sweep(preset("A"), GRID, UP, cache_dir=directory)  # used to be a ValueError (exit 2)
+    assert res["up"].ok.all()
+    sweep(preset("A"), GRID, UP, cache_dir=directory)
+    assert len(_keys(resolve_cache(None, cache_dir=directory))) == 1
+
+
+_HOLD_A_LEASE = """
+import sys, time
+from slosh_core.cache import Cache
+role, _ = Cache(sys.argv[1]).claim(sys.argv[2])
+print(role, flush=True)
+time.sleep(600)
+"""
+
+
+def test_a_lease_of_a_killed_owner_on_this_host_is_broken_not_waited_out(tmp_path, counter):
+    probe = Cache(tmp_path)
+    sweep(preset("A"), GRID, UP, cache=probe)  # learn the key, then forget the result
+    (key,) = _keys(probe)
+    probe.clear()
+    owner = subprocess.Popen([sys.executable, "-c", _HOLD_A_LEASE, str(tmp_path), key], stdout=subprocess.PIPE,
+                             text=True)
+    try:
+        assert owner.stdout.readline().strip() == "owner"
+        assert _keys(probe, "lease/")
+    finally:
+        owner.send_signal(signal.SIGKILL)
+        owner.wait(30)
+    n = counter["lane_frequencies"]
+    t0 = time.perf_counter()
+    res = sweep(preset("A"), GRID, UP, cache=Cache(tmp_path))  # the lease has 60 s left
+    assert time.perf_counter() - t0 < 5
+    assert counter["lane_frequencies"] == n + len(GRID) and res["up"].ok.all()
+
+
+def test_a_live_owner_s_lease_is_kept_and_a_long_wait_says_what_it_waits_for(tmp_path, counter, caplog):
+    probe = Cache(tmp_path)
+    sweep(preset("A"), GRID, UP, cache=probe)
+    (key,) = _keys(probe)
+    probe.clear()
+    owner = f"{os.uname().nodename}:{os.getpid()}:elsewhere"  # alive: this very process, another cache
+    probe.raw().add("lease/" + key, owner, expire=1.6)
+    messages = []
+    with caplog.at_level(logging.WARNING, logger="slosh_core.sweeps.runner"):
+        sweep(preset("A"), GRID, UP, cache=Cache(tmp_path), progress=lambda d, t, m: messages.append(m))
+    assert any(f"waiting for process {owner}" in m and "lease runs out in" in m for m in messages)
+    (logged,) = [r.getMessage() for r in caplog.records if "waiting for" in r.getMessage()]
+    assert owner in logged and "s so far" in logged

@@ -5,11 +5,13 @@ advance_lanes`); lanes of one kernel structure are split over the executor's wor
 (:mod:`slosh_core.jobs`) and advanced round by round, a chunk of frequencies per round. Between rounds the
 runner stores what finished (:mod:`~slosh_core.sweeps.lanes`), reports progress and checks the cancel
 token (:mod:`slosh_core.progress`). Requests for a lane that another thread or process is computing wait
-for it (the cache's claims) instead of computing it twice.
+for it (the cache's claims) instead of computing it twice; the progress message names what they wait
+for, and a wait longer than :data:`WAIT_REPORT_S` logs it once (logger ``slosh_core.sweeps.runner``).
 """
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 import warnings
@@ -32,6 +34,9 @@ from .results import SweepResults
 ROUND_SECONDS = 0.25
 """Target wall time of one round of tasks (chunk of frequencies): the cadence of progress, cancel
 checks and partial cache writes."""
+WAIT_REPORT_S = 1.0
+"""Seconds of waiting for another thread's or process's computation after which the wait is logged."""
+log = logging.getLogger(__name__)
 _LANE_STEPS_PER_S = 2.5e6  # one thread, measured (benchmarks/bench_engine.py); sizes the rounds only
 
 
@@ -246,6 +251,7 @@ def _run_lanes(lanes, s, store, executor, scheduler, meter, cancel, chunk, timeo
     finished: dict[int, Lane] = {}
     todo = {lane.index: lane for lane in lanes}
     runner = None
+    waiting = _WaitReport()
     while todo:
         check_cancel(cancel, "sweep cancelled before it finished; finished pieces are kept in the cache"
                      if store else "sweep cancelled")
@@ -288,13 +294,15 @@ def _run_lanes(lanes, s, store, executor, scheduler, meter, cancel, chunk, timeo
                     store.fail(lane.key, future, exc)
             raise
         for i, future in in_thread.items():
-            payload = _wait(future, cancel)
+            payload = _wait(future, cancel, waiting)
             lane = todo[i]
             if (payload is not None and lane.load(*payload, final=True)) or load_stored(store, lane, final=True):
                 finished[i] = todo.pop(i)
                 counter.add(len(lane.grid))
         if elsewhere and not owned and not in_thread:
-            meter.step(counter.done, counter.total, "waiting for another process computing the same sweep")
+            message = _waiting_for(store, todo[elsewhere[0]].key)
+            meter.step(counter.done, counter.total, message)
+            waiting.tick(message)
             if cancel is not None:
                 cancel.wait(0.1)
             else:
@@ -302,13 +310,39 @@ def _run_lanes(lanes, s, store, executor, scheduler, meter, cancel, chunk, timeo
     return finished
 
 
-def _wait(future, cancel):
+class _WaitReport:
+    """Log once per call what a sweep waits for, when its waiting adds up to more than :data:`WAIT_REPORT_S`."""
+
+    def __init__(self) -> None:
+        self.since: float | None = None
+        self.told = False
+
+    def tick(self, message: str) -> None:
+        now = time.monotonic()
+        self.since = now if self.since is None else self.since
+        if not self.told and now - self.since > WAIT_REPORT_S:
+            log.warning("sweep %s (for %.1f s so far)", message, now - self.since)
+            self.told = True
+
+
+def _waiting_for(store: Cache, key: str) -> str:
+    """Return the progress message of a wait for the lease holder of ``key``."""
+    held = store.holder(key)
+    if held is None:
+        return "waiting for another process computing the same sweep"
+    owner, left = held
+    return (f"waiting for process {owner} computing the same sweep (its lease runs out in {left:.0f} s "
+            "unless it renews it)")
+
+
+def _wait(future, cancel, waiting: _WaitReport):
     """Wait for another thread's computation; return its payload, or None if it failed (compute it here)."""
     while True:
         check_cancel(cancel, "sweep cancelled while waiting for another thread computing the same sweep")
         try:
             return future.result(timeout=0.1)
         except FutureTimeout:
+            waiting.tick("waiting for another thread of this process computing the same sweep")
             continue
         except BaseException:  # noqa: BLE001 - the other computation failed; this caller takes it over
             return None
