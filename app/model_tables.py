@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from slosh_core import SystemParams, build_model, linear_frequencies
+from slosh_core import SystemParams, build_model, internal_resonances, linear_frequencies
 from slosh_core.baffle import miles_gain
 from slosh_core.coefficients import slosh_coefficients
 
@@ -47,8 +47,8 @@ def parameter_table(params: SystemParams) -> pd.DataFrame:
 
 
 def frequency_table(params: SystemParams) -> pd.DataFrame:
-    """Return the linear sloshing frequency ν_n of every mode (what the mode is, its shape) and the coupled
-    frequencies ν_a, ν_b of the structure and the first mode."""
+    """Return the linear sloshing frequency ν_n of every mode (what the mode is, its shape), the coupled
+    frequencies ν_a, ν_b of the structure and the first mode, and a row per internal resonance (its ratio)."""
     lin = linear_frequencies(params)
     names = mode_names(params)
     rows = [(f"ν{i + 1}", mode_label(name, mode), nu) for i, (name, mode, nu) in
@@ -56,6 +56,8 @@ def frequency_table(params: SystemParams) -> pd.DataFrame:
     pair = f"X, {names[params.modes.index((1, 1, 'cos'))]}"
     rows += [("ν_a", f"coupled ({pair}), lower", lin.nu_a), ("ν_b", f"coupled ({pair}), upper", lin.nu_b),
              ("1/√(1+μ)", "structure with frozen liquid", lin.nu_structure)]
+    rows += [("ν({}, {}, {})/ν1".format(*r.mode), f"near {r.near}:1, an internal resonance the nm ordering assumes away",
+              r.ratio) for r in internal_resonances(params)]
     return pd.DataFrame(rows, columns=["symbol", "meaning", "value"])
 
 

@@ -24,6 +24,7 @@ from .linear import LinearFrequencies, linear_frequencies
 from .params import DEFAULT_MODES, MODE_SETS, PRESETS, SystemParams, preset
 from .periodic import ConvergenceError, PeriodicOrbit, ShootingOptions, periodic_orbit
 from .progress import Cancelled, CancelToken, Progress, TqdmProgress
+from .resonances import InternalResonance, SloshWarning, internal_resonances
 from .surface import CrestMotion, PolarGrid, crest_motion, free_surface, wall_trace
 from .sweeps import SweepResult, SweepResults, SweepSettings, frequency_grid, sweep, sweep_many
 from .validity import Validity
@@ -50,6 +51,7 @@ __all__ = [
     "ContinuationOptions",
     "ConvergenceError",
     "IntegrationError",
+    "InternalResonance",
     "LinearFrequencies",
     "Model",
     "ModelError",
@@ -58,6 +60,7 @@ __all__ = [
     "Progress",
     "ShootingOptions",
     "SimulationResult",
+    "SloshWarning",
     "SpecialPoint",
     "SwirlBranch",
     "SweepResult",
@@ -70,6 +73,7 @@ __all__ = [
     "build_model",
     "energy",
     "frequency_grid",
+    "internal_resonances",
     "linear_frequencies",
     "mass_matrix",
     "periodic_orbit",

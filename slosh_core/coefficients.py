@@ -28,9 +28,22 @@ DEFAULT_QUADRATURE = (48, 40)
 """(radial, angular) nodes of the disc rule; converged to ~1e-13 for the default modes (see tests)."""
 
 
+PRIMARY_ORDER, DRIVEN_ORDER, REMOTE_ORDER = 1, 2, 3
+"""Narimanov–Moiseev orders (docs/model.md §8.1): ``ε`` for the primary pair, ``ε²`` for the modes that
+quadratic products of primary modes drive, ``ε³`` for the rest."""
+
+
 def mode_order(mode: Mode) -> int:
-    """Return the Narimanov–Moiseev order of ``mode``: 1 for the primary (1, 1) pair, 2 otherwise."""
-    return 1 if mode[:2] == (1, 1) else 2
+    """Return the Narimanov–Moiseev order of ``mode = (m, n, …)`` by the theory's rule (docs/model.md §8.1).
+
+    1 for the primary pair ``(1, 1)``; 2 for the families ``m = 0`` and ``m = 2`` (every radial index ``n``),
+    which products of two ``m = 1`` modes drive (``cos θ cos θ`` holds the azimuthal orders 0 and 2 only);
+    3 for every other mode (``m = 1`` with ``n ≥ 2``, ``m ≥ 3``), first reached at third order.
+    """
+    m, n = mode[0], mode[1]
+    if (m, n) == (1, 1):
+        return PRIMARY_ORDER
+    return DRIVEN_ORDER if m in (0, 2) else REMOTE_ORDER
 
 
 @dataclass(frozen=True)
@@ -154,7 +167,7 @@ def _full_masks(order: np.ndarray) -> Masks:
 
 TRUNCATIONS: dict[str, Callable[[np.ndarray], Masks]] = {"nm": _nm_masks, "full": _full_masks}
 """Truncations of the Lagrangian by name: ``rule(order) -> (M1, M2, U4) masks`` from the modes'
-Narimanov–Moiseev orders (:func:`mode_order`, 1 primary, 2 secondary). A new truncation is one entry here
+Narimanov–Moiseev orders (:func:`mode_order`: 1 primary, 2 driven, 3 remote). A new truncation is one entry here
 and its name in :data:`~slosh_core.params.TRUNCATION_NAMES` (which validates parameters; tests check
 that both name the same truncations)."""
 
@@ -163,7 +176,8 @@ def truncation_masks(modes: tuple[Mode, ...], truncation: str) -> Masks:
     """Return boolean masks for ``(M1, M2, U4)`` keeping the Lagrangian's terms of ``truncation`` (:data:`TRUNCATIONS`).
 
     ``'nm'``: ``M1[a,b,j]`` where ``o_a + o_b + o_j <= 4``; ``M2`` and ``U4`` only where every index is a
-    primary mode (terms up to ε⁴ of L). ``'full'``: everything of the second-order expansion.
+    primary mode (terms up to ε⁴ of L; a mode of order 3 keeps no nonlinear term, only its linear ones).
+    ``'full'``: everything of the second-order expansion.
     """
     if truncation not in TRUNCATIONS:
         raise ValueError(f"truncation = {truncation!r} is not allowed: use one of {tuple(TRUNCATIONS)}")

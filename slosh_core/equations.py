@@ -17,6 +17,7 @@ import numpy as np
 from .baffle import miles_gain, primary_envelope
 from .coefficients import SloshCoefficients, frozen_array, slosh_coefficients
 from .params import SystemParams
+from .resonances import warn_internal_resonances
 
 
 class ModelError(ValueError):
@@ -80,7 +81,12 @@ def reference_frequency(nu_x: float, excited: bool, nu_primary: float) -> float:
 
 
 def build_model(params: SystemParams) -> Model:
-    """Return the :class:`Model` of ``params`` (coefficients from the cached modal integrals)."""
+    """Return the :class:`Model` of ``params`` (coefficients from the cached modal integrals).
+
+    Issues a :class:`~slosh_core.resonances.SloshWarning` per internal resonance that the truncation's ordering
+    assumes away (:func:`~slosh_core.resonances.internal_resonances`).
+    """
+    warn_internal_resonances(params)
     c = slosh_coefficients(params)
     n_s = len(c.modes)
     n_r = 2 if params.y_free else 1

@@ -20,6 +20,7 @@ from app.coordinates import DEFAULT_MODE_SET, dof_names_of, mode_set_label
 from app.data import column_names
 from app.jobs import LoopProgress
 from app.labels import LABELS, mode_role
+from app.model_tables import frequency_table
 from app.runner import run_inline
 from app.session import AppSession
 from app.state import AppState
@@ -32,6 +33,7 @@ from slosh_core import PRESETS, SweepSettings, build_model, frequency_grid, line
 from slosh_core.coefficients import slosh_coefficients
 from slosh_core.params import BAFFLE_FORMULA_NAMES, DEFAULT_MODES, MODE_SETS, TRUNCATION_NAMES
 from slosh_core.progress import Progress
+from slosh_core.resonances import SloshWarning
 
 SMALL = {"nu_from": 0.84, "nu_to": 0.88, "nu_step": 0.01, "t_per": 100.0, "dt": 0.1}
 EIGHT = dof_names_of("8")
@@ -291,3 +293,12 @@ def test_the_app_meter_is_slosh_cores_progress_protocol():
     meter.close()  # …until the work reports no more
     meter.step(4, 4, "done")  # the last step goes at once
     assert shown == [(0, 4, "start"), (1, 4, "one"), (4, 4, "done")]
+
+
+def test_the_frequency_table_names_internal_resonances():
+    """System B with 8 modes: (0, 2) at 1.988 ν1, the 2:1 resonance that the nm ordering assumes away."""
+    with pytest.warns(SloshWarning):
+        table = frequency_table(eight_modes(preset("B"))).set_index("symbol")
+    assert table.loc["ν(0, 2, cos)/ν1", "value"] == pytest.approx(1.9884, abs=1e-4)
+    assert "near 2:1" in table.loc["ν(0, 2, cos)/ν1", "meaning"]
+    assert not any("/ν1" in symbol for symbol in frequency_table(preset("B"))["symbol"])

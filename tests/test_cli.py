@@ -210,3 +210,13 @@ def test_simulate_json_with_infinite_bond_number(capsys):
     code, out, err = run(capsys, "simulate", "--B0", "inf", "--t-end", "1", "--json")
     assert code == 0, err
     assert json.loads(out)["params"]["B0"] == "inf"
+
+
+def test_internal_resonance_warning_is_one_line_on_stderr(capsys):
+    code, out, err = run(capsys, "linear", "--preset", "B", "--h", "14.6", *EIGHT, "--json")
+    assert code == 0 and json.loads(out)["nu_b"] > 1
+    assert err.splitlines() == ["slosh linear: warning: internal resonance: ω(0, 2, cos)/ω(1, 1) = 2.0177, near 2:1; "
+                                "the Narimanov–Moiseev ordering assumes mode (0, 2, cos) off resonance "
+                                "(docs/model.md §8.1)"]
+    code, out, err = run(capsys, "linear", "--preset", "B")
+    assert code == 0 and err == "" and "coupled = 0.661726, 0.8495, 1.03847" in out

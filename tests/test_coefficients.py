@@ -1,16 +1,18 @@
 import numpy as np
 import pytest
 
-from slosh_core import preset
+import slosh_core.coefficients as coefficients
+from slosh_core import build_model, preset
 from slosh_core.coefficients import (
     TRUNCATIONS,
     classical_sloshing_mass_ratio,
     geometric_integrals,
+    mode_order,
     slosh_coefficients,
     truncation_masks,
 )
 from slosh_core.modes import sampled_modes, wave_number
-from slosh_core.params import DEFAULT_MODES, TRUNCATION_NAMES
+from slosh_core.params import DEFAULT_MODES, MODE_SETS, TRUNCATION_NAMES
 
 
 def test_quadrature_converged():
@@ -113,3 +115,58 @@ def test_truncation_registry_names_the_parameter_choices():
         truncation_masks(DEFAULT_MODES, "third")
     with pytest.raises(ValueError, match="truncation = 'third'"):
         preset("A", truncation="third")
+
+
+def test_mode_order_follows_the_azimuthal_rule():
+    """Primary (1, 1) first order; the m = 0 and m = 2 families (any n) second; everything else third."""
+    orders = {(1, 1): 1, (0, 1): 2, (0, 3): 2, (2, 1): 2, (2, 2): 2, (1, 2): 3, (1, 3): 3, (3, 1): 3, (4, 1): 3}
+    for (m, n), order in orders.items():
+        for kind in ("cos", "sin"):
+            assert mode_order((m, n, kind)) == order
+
+
+def _hand_order(mode):
+    """The rule before the theory assigned the orders: 1 for the (1, 1) pair, 2 for every other mode."""
+    return 1 if mode[:2] == (1, 1) else 2
+
+
+def _model_tensors(params):
+    m = build_model(params)
+    return {name: np.array(getattr(m, name)) for name in ("M0", "M1", "M2", "K", "U4", "gamma0", "gamma1")}
+
+
+@pytest.mark.filterwarnings("ignore::slosh_core.SloshWarning")  # B with 8 and 12 modes: (0, 2) near 2 ω1
+@pytest.mark.parametrize("name", ["A", "A-h/a=2", "B"])
+def test_the_ordering_rule_reproduces_the_paper_model_exactly(name, monkeypatch):
+    """5 modes: the masks and every tensor of the Model are bitwise those of the hand-assigned orders, for
+    both truncations. 8 and 12 modes: the masks drop more M1 entries, all of them zero by the angular rule."""
+    cases = [(modes, truncation) for modes in MODE_SETS.values() for truncation in TRUNCATIONS]
+    params = [preset(name, modes=modes, truncation=truncation, zeta=(0.001,) * len(modes)) for modes, truncation in cases]
+    new = [(truncation_masks(modes, truncation), _model_tensors(p)) for (modes, truncation), p in zip(cases, params)]
+    coefficients._coefficients_cached.cache_clear()
+    monkeypatch.setattr(coefficients, "mode_order", _hand_order)
+    try:
+        old = [(truncation_masks(modes, truncation), _model_tensors(p)) for (modes, truncation), p in zip(cases, params)]
+    finally:
+        coefficients._coefficients_cached.cache_clear()
+    for (modes, truncation), (new_masks, new_model), (old_masks, old_model) in zip(cases, new, old):
+        if modes == DEFAULT_MODES or truncation == "full":
+            for a, b in zip(new_masks, old_masks):
+                np.testing.assert_array_equal(a, b)
+        for tensor in new_model:
+            np.testing.assert_array_equal(new_model[tensor], old_model[tensor], err_msg=f"{len(modes)} modes {tensor}")
+
+
+def test_third_order_modes_keep_only_linear_terms():
+    """(1, 2) and (3, 1) enter L only through M0, K and the coupling; the masks stay symmetric in the two
+    velocity indices, so the truncated L is a Lagrangian and conserves its energy."""
+    modes = MODE_SETS["12"]
+    remote = np.array([mode_order(m) == 3 for m in modes])
+    m1, m2, m4 = truncation_masks(modes, "nm")
+    assert remote.sum() == 4
+    assert not m1[remote].any() and not m1[:, remote].any() and not m1[:, :, remote].any()
+    assert not m2[remote].any() and not m4[remote].any()
+    np.testing.assert_array_equal(m1, m1.transpose(1, 0, 2))
+    np.testing.assert_array_equal(m2, m2.transpose(1, 0, 2, 3))
+    c = slosh_coefficients(preset("A", modes=modes, zeta=(0.001,) * len(modes)))
+    assert c.coupling_x[modes.index((1, 2, "cos"))] != 0

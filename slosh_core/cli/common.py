@@ -14,6 +14,7 @@ import argparse
 import json
 import math
 import sys
+import warnings
 from contextlib import contextmanager
 from dataclasses import fields
 
@@ -26,6 +27,7 @@ from ..jobs import WorkerError
 from ..params import MODE_SETS, PRESETS, SystemParams, preset
 from ..periodic import ConvergenceError
 from ..progress import Cancelled, TqdmProgress
+from ..resonances import SloshWarning
 
 MAX_NAMED_MODES = max(len(modes) for modes in MODE_SETS.values())
 """Per-mode flags (``--zeta1`` …, ``--q1`` …) exist up to the largest named mode set; ``--zeta`` and
@@ -207,10 +209,26 @@ response not found is 3, a failed worker 4, a bad value 2 (a usage error is 2 to
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``args.func(args)``; return its status, or print one line ``slosh CMD: …`` for an error of :data:`EXIT_STATUS`."""
+    """Run ``args.func(args)``; return its status, or print one line ``slosh CMD: …`` for an error of :data:`EXIT_STATUS`.
+
+    Each distinct :class:`~slosh_core.resonances.SloshWarning` is printed once, as one line
+    ``slosh CMD: warning: …`` on stderr; other warnings keep Python's format.
+    """
     errors = tuple(error for error, _, _ in EXIT_STATUS)
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("always", category=SloshWarning)
+            python_format, shown = warnings.showwarning, set()
+
+            def show(message, category, *rest, **kwargs):
+                if not issubclass(category, SloshWarning):
+                    python_format(message, category, *rest, **kwargs)
+                elif str(message) not in shown:
+                    shown.add(str(message))
+                    print(f"slosh {args.command}: warning: {message}", file=sys.stderr)
+
+            warnings.showwarning = show
+            return args.func(args)
     except errors as exc:
         status, message = next((s, m) for error, s, m in EXIT_STATUS if isinstance(exc, error))
         print(f"slosh {args.command}: {message.format(exc)}", file=sys.stderr)

@@ -22,13 +22,15 @@ _COORDINATE_FLAGS = ("X", "Y", *(f"q{i}" for i in range(1, MAX_NAMED_MODES + 1))
 
 
 def cmd_linear(args) -> int:
-    """Print ν1 … νN of the mode set and the coupled frequencies."""
+    """Print ν1 … νN of the mode set, the coupled pair ν_a, ν_b and every frequency of the coupled linear problem."""
     p = params_from_args(args)
     lin = linear_frequencies(p)
-    payload = {"nu": list(lin.nu), "nu_a": lin.nu_a, "nu_b": lin.nu_b, "nu_structure": lin.nu_structure}
+    payload = {"nu": list(lin.nu), "nu_a": lin.nu_a, "nu_b": lin.nu_b, "nu_structure": lin.nu_structure,
+               "coupled": list(lin.coupled)}
     text = "\n".join(
         [f"nu{i + 1} = {fmt(v)}" for i, v in enumerate(lin.nu)]
-        + [f"nu_a = {fmt(lin.nu_a)}", f"nu_b = {fmt(lin.nu_b)}", f"1/sqrt(1+mu) = {fmt(lin.nu_structure)}"]
+        + [f"nu_a = {fmt(lin.nu_a)}", f"nu_b = {fmt(lin.nu_b)}", f"1/sqrt(1+mu) = {fmt(lin.nu_structure)}",
+           f"coupled = {', '.join(fmt(v) for v in lin.coupled)}"]
     )
     emit(args, payload, text)
     return 0
