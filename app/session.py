@@ -31,6 +31,7 @@ from .model_tables import model_summary
 from .runner import Dispatch, LatestTask, loop_dispatcher, shared_executor
 from .state import CUSTOM, DOF_NAMES, INPUT_FIELDS, PRESET_NAMES, SYSTEM_FIELDS, AppState
 from .studies import ResponseStudy, StabilityStudy
+from .tank import TankFeed
 
 log = logging.getLogger(__name__)
 
@@ -46,6 +47,9 @@ ANALYSIS_URL_PARAMETERS = {"nu_from": "nu_from", "nu_to": "nu_to", "nu_step": "n
 
 RESPONSE_URL_PARAMETERS = {"compare": "compare", "overlay": "overlay"}
 """Response-tab choices carried by the URL."""
+
+TANK_URL_PARAMETERS = {"shown": "tank"}
+"""Whether the tank view is open, carried by the URL."""
 
 
 def live_rows(dt: float) -> int:
@@ -98,6 +102,8 @@ class AppSession(param.Parameterized):
         self.live.param.watch(self._stream_chunk, "chunk")
         self.live.param.watch(self._refresh_message, "error")
         self.live.param.watch(self._live_summary, "playing")
+        self.tank = TankFeed(self.state, self.recompute, self.live, executor, dispatch, LIVE_WINDOW)
+        self.tank.param.watch(self._refresh_message, "problem")
 
     # lifecycle ------------------------------------------------------------------------------------------
     def start(self) -> None:
@@ -116,6 +122,7 @@ class AppSession(param.Parameterized):
             location.sync(self.state, URL_PARAMETERS, on_error=self._url_rejected)
             location.sync(self.analysis, ANALYSIS_URL_PARAMETERS, on_error=self._url_rejected)
             location.sync(self.response, RESPONSE_URL_PARAMETERS, on_error=self._url_rejected)
+            location.sync(self.tank, TANK_URL_PARAMETERS, on_error=self._url_rejected)
         if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
             pn.state.on_session_destroyed(lambda _context: self.close())
 
@@ -125,6 +132,7 @@ class AppSession(param.Parameterized):
         self.recompute.close()
         self.model.close()
         self.live.close()
+        self.tank.close()
         self.response.close()
         self.stability.close()
         log.info("slosh session closed: its background work is stopped")
@@ -190,7 +198,7 @@ class AppSession(param.Parameterized):
 
     def _refresh_message(self, *_events) -> None:
         runner_error = self.recompute.error if self.state.mode == "recompute" else self.live.error
-        self.message = self.state.problem() or runner_error or self._link_problem
+        self.message = self.state.problem() or runner_error or self._link_problem or self.tank.problem
 
     def _show_run(self, *_events) -> None:
         result = self.recompute.result

@@ -1,4 +1,4 @@
-"""The live view: mode, transport (play / pause / reset / speed), messages, CSV export and the plots."""
+"""The live view: mode, transport (play / pause / reset / speed), messages, CSV export, the plots and the tank."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import panel as pn
 from ..session import AppSession
 from .history import time_histories
 from .phase import phase_portraits
+from .tank import tank_view
 
 
 def transport(session: AppSession) -> pn.Row:
@@ -42,15 +43,19 @@ def download(session: AppSession) -> pn.widgets.FileDownload:
 
 
 def simulation_view(session: AppSession) -> pn.Column:
-    """Return the live view: controls on top, time histories left, phase portraits right."""
+    """Return the live view: controls on top, time histories left, phase portraits and the tank view right (the
+    tank view's validity class under the run's summary; the tank view can be closed)."""
     mode = pn.widgets.RadioButtonGroup.from_param(session.state.param.mode, color="primary",
                                                   variant="outline")
-    histories = pn.pane.Bokeh(time_histories(session.source), sizing_mode="stretch_width", min_width=400)
+    histories = pn.pane.Bokeh(time_histories(session.source), sizing_mode="stretch_width", min_width=320)
     phases = pn.Column(pn.pane.Markdown("**Nonplanar modes: phase portraits**", margin=(0, 10)),
                        pn.pane.Bokeh(phase_portraits(session.source)), width=360)
+    tank = tank_view(session)
+    shown = pn.widgets.Toggle.from_param(session.tank.param.shown, width=110, button_type="default")
     return pn.Column(
-        pn.Row(mode, transport(session), pn.layout.HSpacer(), download(session), sizing_mode="stretch_width"),
+        pn.Row(mode, transport(session), pn.layout.HSpacer(), shown, download(session), sizing_mode="stretch_width"),
         status(session),
-        pn.Row(histories, phases, sizing_mode="stretch_width"),
+        tank.validity,
+        pn.FlexBox(histories, phases, tank.panel, flex_wrap="nowrap", sizing_mode="stretch_width"),
         sizing_mode="stretch_width",
     )

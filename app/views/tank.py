@@ -1,0 +1,218 @@
+"""The tank view beside the phase portraits: the free surface in 3D, the top view of η and the unrolled wall.
+
+- 3D: the tank (wall, and the baffle ring when there is one) with the surface coloured by η, an orthographic
+  projection that the browser draws and turns when dragged (double-click turns it back).
+- Top view: η over the disc on the plotting grid's cells, the crest's direction as a ray from the centre.
+- Unrolled wall: η(a, θ, t) over the last :data:`~app.surface_data.WALL_PERIODS` forcing periods up to the shown
+  time, time upwards; a planar wave shows a standing pattern, a swirl diagonal stripes. Its crest's motion is
+  stated in words below it.
+All three share one colour scale, symmetric about the mean level (±max|η| of the history, red above).
+
+The browser computes each frame from the mode shapes and the history columns the other plots already hold
+(``tank_view.js``), so scrubbing and the live animation cost no server round trip: a recompute history is scrubbed
+and played with the player; in run-live mode the surface follows the live run. Why not Plotly's WebGL surface:
+in headless Chromium here it drew 1–2 frames a second and slowed the page's other plots to the same rate.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import panel as pn
+from bokeh.models import (
+    ColorBar,
+    ColumnDataSource,
+    CustomJS,
+    FixedTicker,
+    Image,
+    LinearColorMapper,
+    MultiLine,
+    Patches,
+    Range1d,
+    Text,
+)
+from bokeh.models.glyphs import AnnularWedge
+from bokeh.palettes import RdBu11, interp_palette
+from bokeh.plotting import figure
+
+from ..session import AppSession
+from ..surface_data import WALL_PERIODS, crest_text, validity_text, wall_window
+from .plotting import AxisStyle, add_axis, add_glyph
+
+RENDERER = Path(__file__).with_name("tank_view.js").read_text(encoding="utf-8")
+"""The browser side: a CustomJS body that draws a frame (see its header)."""
+
+PALETTE = tuple(interp_palette(RdBu11, 256))
+"""Blue below the mean level, white at it, red above."""
+
+VIEW_3D = (340, 270)
+TOP_FRAME = 250
+WALL_SIZE = (340, 200)
+"""Pixels: the 3D figure (its ranges are its pixels), the top view's square frame, the unrolled wall's figure."""
+
+WALL_ROWS = 200
+"""Time rows of the unrolled wall (25 per period over 8 periods)."""
+
+SCRUBBER = "tank-scrubber"
+"""CSS class of the player's model, by which the renderer finds it (``SCRUBBER`` in ``tank_view.js``)."""
+
+PLAY_RATE = 4.0
+"""Nondimensional time the player advances per second of playback (about half a forcing period)."""
+PLAY_INTERVAL_MS = 50
+
+
+def _empty(*columns: str) -> ColumnDataSource:
+    return ColumnDataSource({c: [] for c in columns})
+
+
+def _bare(width: int, height: int, **options) -> figure:
+    """Return a figure without tools, toolbar, axes or grid (the 3D figure: ranges in pixels)."""
+    borders = {f"min_border_{side}": options.pop(f"min_border_{side}", 0) for side in ("left", "right", "top", "bottom")}
+    fig = figure(width=width, height=height, tools="", toolbar_location=None, x_axis_type=None, y_axis_type=None,
+                 title=None, outline_line_color=None, **borders, **options)
+    fig.grid.visible = False
+    return fig
+
+
+class TankView:
+    """One page's tank view, drawn from the session's :class:`~app.tank.TankFeed`: :attr:`panel` (the figures, the
+    crest's motion, the player and the grid inputs) and :attr:`validity` (the line shown with the run's summary)."""
+
+    def __init__(self, session: AppSession):
+        self.feed = feed = session.tank
+        self.state = session.state
+        self.mapper = LinearColorMapper(palette=PALETTE, low=-1e-3, high=1e-3, nan_color=(0, 0, 0, 0))
+        self.basis = _empty("surface", "wall", "r", "theta", "names")
+        self.settings = _empty("depth", "baffle_inner", "baffle_depth", "limit", "window", "live")
+        self.image = ColumnDataSource({"image": [np.full((WALL_ROWS, 1), np.nan, dtype=np.float32)]})
+        self.outline = _empty("xs", "ys", "dash")
+        self.player = pn.widgets.Player(name="Scrub the history (sample)", start=0, end=1, value=0, width=VIEW_3D[0],
+                                        interval=PLAY_INTERVAL_MS, loop_policy="once", show_loop_controls=False,
+                                        visible_buttons=["first", "previous", "pause", "play", "next", "last"],
+                                        scale_buttons=0.8, height=70, margin=(0, 5), css_classes=[SCRUBBER])
+        sources = {"history": session.source, "basis": self.basis, "settings": self.settings, "image": self.image}
+        figures, drawn = self._figures()
+        renderer = CustomJS(args={**sources, **drawn}, code=RENDERER)
+        for source in (session.source, self.basis, self.settings):
+            source.js_on_change("data", renderer)
+        session.source.js_on_change("streaming", renderer)
+        for event in ("panstart", "pan", "doubletap"):
+            drawn["fig3d"].js_on_event(event, renderer)
+        self.player.jscallback(args={**sources, **drawn}, value=RENDERER)
+        self.player.param.watch(lambda event: setattr(feed, "index", event.new), "value")
+        self.crest = pn.pane.Markdown("", margin=(0, 10), styles={"font-size": "0.9em"}, width=VIEW_3D[0])
+        self.validity = pn.pane.Markdown("", margin=(0, 10), styles={"font-size": "0.9em"}, sizing_mode="stretch_width")
+        inputs = pn.Row(*(pn.widgets.IntInput.from_param(feed.param[name], width=90) for name in ("n_r", "n_theta")),
+                        pn.widgets.FloatInput.from_param(feed.param.goto, width=110, placeholder="t"))
+        title = pn.pane.Markdown("**The tank**: drag the 3D view to turn it, double-click to turn it back",
+                                 margin=(0, 10), styles={"font-size": "0.9em"})
+        self.recompute_controls = pn.Column(self.player, inputs, margin=0)
+        self.panel = pn.Column(title, *(pn.pane.Bokeh(f, margin=(0, 5)) for f in figures), self.crest,
+                               self.recompute_controls, width=VIEW_3D[0] + 10, visible=feed.param.shown)
+        feed.param.watch(self._show_basis, "basis")
+        feed.param.watch(self._show_settings, ["shape", "report", "live"])
+        feed.param.watch(self._show_samples, ["samples", "index", "dt"])
+        feed.param.watch(self._show_texts, "report")
+        feed.attach()
+        self._show_basis()
+        self._show_settings()
+        self._show_samples()
+        self._show_texts()
+        feed.dispatch(self._show_settings)  # once the browser has the figures, so that it draws the first frame
+
+    # the figures -------------------------------------------------------------------------------------------
+    def _figures(self):
+        """Return the three figures and the sources the renderer draws into (by the names it uses)."""
+        drawn = {name: _empty(*columns) for name, columns in {
+            "under": ("xs", "ys", "color", "alpha"), "under_lines": ("xs", "ys", "color"), "surf": ("xs", "ys", "eta"),
+            "over": ("xs", "ys", "color", "width"), "top": ("inner", "outer", "start", "end", "eta"),
+            "crest": ("xs", "ys")}.items()}
+        drawn["label"] = ColumnDataSource({"x": [8], "y": [VIEW_3D[1] - 8], "text": [""]})
+        colour = {"field": "eta", "transform": self.mapper}
+        fig3d = _bare(*VIEW_3D, x_range=Range1d(0, VIEW_3D[0]), y_range=Range1d(0, VIEW_3D[1]))
+        add_glyph(fig3d, drawn["under"], Patches(xs="xs", ys="ys", fill_color="color", fill_alpha="alpha", line_color=None))
+        add_glyph(fig3d, drawn["under_lines"], MultiLine(xs="xs", ys="ys", line_color="color", line_width=1.0))
+        add_glyph(fig3d, drawn["surf"], Patches(xs="xs", ys="ys", fill_color=colour, line_color=colour, line_width=0.4))
+        add_glyph(fig3d, drawn["over"], MultiLine(xs="xs", ys="ys", line_color="color", line_width="width"))
+        add_glyph(fig3d, drawn["label"], Text(x="x", y="y", text="text", text_baseline="top", text_font_size="12px",
+                                              text_color="#333333"))
+        top = _bare(None, None, frame_width=TOP_FRAME, frame_height=TOP_FRAME, x_range=Range1d(-0.56, 0.56),
+                    y_range=Range1d(-0.56, 0.56), min_border_left=45, min_border_right=10)
+        add_glyph(top, drawn["top"], AnnularWedge(x=0, y=0, inner_radius="inner", outer_radius="outer", start_angle="start",
+                                                  end_angle="end", fill_color=colour, line_color=colour, line_width=0.4))
+        add_glyph(top, self.outline, MultiLine(xs="xs", ys="ys", line_color="#4d4d4d", line_dash="dash", line_width=1.2))
+        add_glyph(top, drawn["crest"], MultiLine(xs="xs", ys="ys", line_color="#1f4e79", line_width=2.5))
+        top.add_layout(ColorBar(color_mapper=self.mapper, title="η (d)", width=10, padding=4, label_standoff=4,
+                                ticker=FixedTicker(ticks=[]), major_label_text_font_size="10px"), "right")
+        self.colorbar = top.right[0]
+        wall = _bare(*WALL_SIZE, x_range=Range1d(0, 360), y_range=Range1d(-WALL_PERIODS, 0), min_border_left=45,
+                     min_border_bottom=40)
+        add_axis(wall, AxisStyle(ticker=FixedTicker(ticks=[0, 90, 180, 270, 360])), 0, "θ (degrees from X)")
+        add_axis(wall, AxisStyle(ticker=FixedTicker(ticks=list(range(-WALL_PERIODS, 1, 2)))), 1, "periods before t")
+        self.wall_glyph = Image(image="image", x=0, y=-WALL_PERIODS, dw=360, dh=WALL_PERIODS, color_mapper=self.mapper)
+        add_glyph(wall, self.image, self.wall_glyph)
+        self.wall_figure = wall
+        return (fig3d, top, wall), {**drawn, "fig3d": fig3d}
+
+    # what the feed says --------------------------------------------------------------------------------------
+    def _show_basis(self, *_events) -> None:
+        basis = self.feed.basis
+        if basis is None:
+            return
+        n = basis.grid.theta.size
+        with pn.io.hold():
+            if self.image.data["image"][0].shape != (WALL_ROWS, n):
+                half = 180.0 / n
+                self.wall_glyph.x = -half
+                self.wall_figure.x_range.update(start=-half, end=360 - half)
+                self.image.data = {"image": [np.full((WALL_ROWS, n), np.nan, dtype=np.float32)]}
+            self.basis.data = {"surface": [basis.surface], "wall": [basis.wall], "r": [basis.grid.r],
+                               "theta": [basis.grid.theta], "names": [list(basis.names)]}
+
+    def _show_settings(self, *_events) -> None:
+        feed, shape, report = self.feed, self.feed.shape, self.feed.report
+        if shape is None:
+            return
+        with pn.io.hold():
+            if report is not None:
+                self._show_limit(max(report.limit, 1e-6), keep_slightly_larger=feed.live)
+            window = report.window if report is not None else wall_window(self.state.nu_x)
+            nan = float("nan")
+            self.settings.data = {"depth": [shape.depth], "baffle_inner": [nan if shape.baffle_inner is None else shape.baffle_inner],
+                                  "baffle_depth": [nan if shape.baffle_depth is None else shape.baffle_depth],
+                                  "limit": [self.mapper.high], "window": [window], "live": [feed.live]}
+            circle = np.linspace(0, 2 * np.pi, 121)
+            rings = [(0.5, "solid")] + ([(shape.baffle_inner, "dashed")] if shape.baffle_inner is not None else [])
+            self.outline.data = {"xs": [r * np.cos(circle) for r, _ in rings] + [np.array([-0.56, 0.56])],
+                                 "ys": [r * np.sin(circle) for r, _ in rings] + [np.zeros(2)],
+                                 "dash": [d for _, d in rings] + ["dotted"]}
+            self.recompute_controls.visible = not feed.live
+
+    def _show_limit(self, limit: float, keep_slightly_larger: bool) -> None:
+        """Set the colour scale to ±``limit``; live, a limit up to 2 % below the shown one is not sent."""
+        if keep_slightly_larger and 0.98 * self.mapper.high <= limit <= self.mapper.high:
+            return
+        step = 10.0 ** (np.floor(np.log10(limit)) - 1)
+        rounded = float(np.floor(limit / step) * step)  # two digits, inside the scale
+        self.mapper.update(low=-limit, high=limit)
+        self.colorbar.ticker.ticks = [-rounded, 0.0, rounded]
+
+    def _show_samples(self, *_events) -> None:
+        feed = self.feed
+        step = max(1, round(PLAY_RATE * PLAY_INTERVAL_MS / 1000 / feed.dt))
+        self.player.param.update(end=max(feed.samples - 1, 1), value=feed.index, step=step, disabled=feed.samples < 2)
+
+    def _show_texts(self, *_events) -> None:
+        report = self.feed.report
+        validity = validity_text(report.validity) if report is not None else ""
+        crest = crest_text(report.crest) if report is not None else ""
+        if self.validity.object != validity:
+            self.validity.object = validity
+        if self.crest.object != crest:
+            self.crest.object = crest
+
+
+def tank_view(session: AppSession) -> TankView:
+    """Return the tank view of ``session``'s page (see the module docstring)."""
+    return TankView(session)

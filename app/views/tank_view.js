@@ -1,0 +1,246 @@
+// The tank view's renderer: the body of a Bokeh CustomJS callback (its arguments: app/views/tank.py, RENDERER_ARGS).
+//
+// It draws the free surface eta = sum_n q_n psi_n of one sample of the history in three figures: the tank in 3D
+// (an orthographic projection; drag to turn it, double-click to turn it back), the top view of eta over the disc,
+// and the unrolled wall eta(a, theta, t) over the last forcing periods. The mode shapes psi_n come from the server
+// (`basis`, once per grid and model); the coordinates q_n are the history's own columns. In recompute mode the
+// sample is the scrubber's; in run-live mode the shown time follows the newest piece one piece behind, at the rate
+// the pieces arrive. What is drawn is written into the figures' sources in place (no message to the server), once
+// per animation frame whatever triggered it. `basis.tank_state.frames` counts the frames drawn.
+//
+// Units: lengths in tank diameters d (radius A = 1/2); theta from the excitation axis X, counter-clockwise seen
+// from above; the 3D figure's ranges are its frame in pixels.
+
+const A = 0.5
+const SCRUBBER = "tank-scrubber"
+const VIEW = {azimuth: -1.25, elevation: 0.8}
+const S = basis.tank_state ??= {...VIEW, frames: 0, queued: false, geometry: null, view: null, play: null, drawn: -1, redraw: false}
+const now = performance.now()
+
+const live = () => Boolean(settings.data.live?.[0])
+
+function scrubber() {  // the player's model, found once by its CSS class (a Panel widget is no CustomJS argument)
+  if (S.player == null || S.player.document == null)
+    S.player = [...history.document._all_models.values()].find(m => m.css_classes?.includes(SCRUBBER)) ?? null
+  return S.player
+}
+
+function last_at_or_before(t, time) {
+  let lo = 0, hi = t.length - 1
+  if (time <= t[0]) return 0
+  while (lo < hi) {
+    const mid = (lo + hi + 1) >> 1
+    if (t[mid] <= time) lo = mid; else hi = mid - 1
+  }
+  return lo
+}
+
+function nearest(t, time) {
+  const i = last_at_or_before(t, time)
+  return i + 1 < t.length && t[i + 1] - time < time - t[i] ? i + 1 : i
+}
+
+// the shapes and the cells, built once per grid and model ------------------------------------------------------
+function geometry() {
+  const d = basis.data
+  if (d.names == null || d.names.length === 0 || d.names[0].length === 0) return null
+  const names = d.names[0], r = d.r[0], theta = d.theta[0]
+  const K = names.length, NR = r.length, NT = theta.length, NQ = (NR - 1) * NT
+  const cos = Float64Array.from(theta, Math.cos), sin = Float64Array.from(theta, Math.sin)
+  const dr = r[1] - r[0], half = Math.PI / NT
+  const inner = new Float64Array(NR * NT), outer = new Float64Array(NR * NT)
+  const start = new Float64Array(NR * NT), end = new Float64Array(NR * NT)
+  for (let i = 0; i < NR; i++)
+    for (let j = 0; j < NT; j++) {
+      const p = i * NT + j
+      inner[p] = Math.max(r[i] - dr / 2, 0); outer[p] = Math.min(r[i] + dr / 2, A)
+      start[p] = theta[j] - half; end[p] = theta[j] + half
+    }
+  Object.assign(top.data, {inner, outer, start, end, eta: new Float64Array(NR * NT)})
+  const xs = Array.from({length: NQ}, () => new Float64Array(4)), ys = Array.from({length: NQ}, () => new Float64Array(4))
+  Object.assign(surf.data, {xs, ys, eta: new Float64Array(NQ)})
+  return {names, r, theta, K, NR, NT, NQ, cos, sin, surface: d.surface[0], wall: d.wall[0],
+          eta: new Float64Array(NR * NT), q: new Float64Array(K), sx: new Float64Array(NR * NT), sy: new Float64Array(NR * NT)}
+}
+
+// the projection, the drawing order and the tank's outline, built once per view --------------------------------
+function projection(g) {
+  const ca = Math.cos(S.azimuth), sa = Math.sin(S.azimuth), ce = Math.cos(S.elevation), se = Math.sin(S.elevation)
+  const frame = Bokeh.index.find_one(fig3d)?.frame.bbox
+  const W = frame?.width || fig3d.x_range.end, H = frame?.height || fig3d.y_range.end  // pixels of the frame
+  const kx = fig3d.x_range.end / W, ky = fig3d.y_range.end / H  // range units per pixel
+  const depth = settings.data.depth[0], rim = Math.max(1.05 * settings.data.limit[0] + 0.02, 0.1)
+  const low = -A * se - depth * ce, high = A * se + rim * ce
+  const scale = 0.94 * Math.min(W / (2 * A), H / (high - low)), cx = W / 2, cy = H / 2 - scale * (high + low) / 2
+  const px = (x, y) => kx * (cx + scale * (-x * sa + y * ca))
+  const py = (x, y, z) => ky * (cy + scale * (-(x * ca + y * sa) * se + z * ce))
+  const toward = (x, y) => x * ca + y * sa  // horizontal distance towards the viewer
+  const order = Array.from({length: g.NQ}, (_, n) => n)
+  const centre = order.map(n => {
+    const i = Math.floor(n / g.NT), j = n % g.NT, rc = 0.5 * (g.r[i] + g.r[i + 1]), tc = g.theta[j] + Math.PI / g.NT
+    return toward(rc * Math.cos(tc), rc * Math.sin(tc))
+  })
+  order.sort((m, n) => centre[m] - centre[n])  // far cells first: the near ones are painted over them
+  const arc = (from, to, count) => Array.from({length: count}, (_, k) => from + (to - from) * k / (count - 1))
+  const front = arc(S.azimuth - Math.PI / 2, S.azimuth + Math.PI / 2, 49)
+  const back = arc(S.azimuth + Math.PI / 2, S.azimuth + 3 * Math.PI / 2, 49)
+  const ring = (radius, angles, z) => [Float64Array.from(angles, a => px(radius * Math.cos(a), radius * Math.sin(a))),
+                                      Float64Array.from(angles, a => py(radius * Math.cos(a), radius * Math.sin(a), z))]
+  const full = arc(0, 2 * Math.PI, 97)
+  const [bx0, by0] = ring(A, back, -depth), [bx1, by1] = ring(A, back, rim)
+  const back_wall = [Float64Array.of(...bx0, ...[...bx1].reverse()), Float64Array.of(...by0, ...[...by1].reverse())]
+  let baffle = [new Float64Array(0), new Float64Array(0)], baffle_lines = []
+  const b_in = settings.data.baffle_inner?.[0], b_z = -settings.data.baffle_depth?.[0]
+  if (Number.isFinite(b_in) && Number.isFinite(b_z)) {
+    const [ox, oy] = ring(A, full, b_z), [ix, iy] = ring(b_in, [...full].reverse(), b_z)
+    baffle = [Float64Array.of(...ox, ...ix), Float64Array.of(...oy, ...iy)]
+    baffle_lines = [[ox, oy], [ix, iy]]
+  }
+  const axis = [Float64Array.of(px(-A, 0), px(A, 0)), Float64Array.of(py(-A, 0, -depth), py(A, 0, -depth))]
+  const bottom = ring(A, front, -depth), rim_line = ring(A, full, rim)
+  const side = a => [Float64Array.of(px(A * Math.cos(a), A * Math.sin(a)), px(A * Math.cos(a), A * Math.sin(a))),
+                     Float64Array.of(py(A * Math.cos(a), A * Math.sin(a), -depth), py(A * Math.cos(a), A * Math.sin(a), rim))]
+  Object.assign(under.data, {xs: [back_wall[0], baffle[0], new Float64Array(0)], ys: [back_wall[1], baffle[1], new Float64Array(0)],
+                             color: ["#e4e9ef", "#7d7d7d", "#4a90c2"], alpha: [1.0, 0.9, 0.22]})
+  const lines = [axis, ...baffle_lines]
+  Object.assign(under_lines.data, {xs: lines.map(l => l[0]), ys: lines.map(l => l[1]),
+                                   color: ["#9aa5b1", ...baffle_lines.map(() => "#4d4d4d")]})
+  const edges = [bottom, side(front[0]), side(front[front.length - 1]), rim_line]
+  Object.assign(over.data, {xs: [...edges.map(l => l[0]), new Float64Array(0)], ys: [...edges.map(l => l[1]), new Float64Array(0)],
+                            color: ["#5b6770", "#5b6770", "#5b6770", "#5b6770", "#1f4e79"], width: [1.2, 1.2, 1.2, 1.2, 2.0]})
+  under_lines.change.emit()
+  return {px, py, order, front, depth}
+}
+
+function wall_at(g, angle) {  // eta(a, angle) by linear interpolation of the wall's nodes
+  const u = ((angle % (2 * Math.PI)) + 2 * Math.PI) % (2 * Math.PI) / (2 * Math.PI) * g.NT
+  const j = Math.floor(u) % g.NT, f = u - Math.floor(u), base = (g.NR - 1) * g.NT
+  return (1 - f) * g.eta[base + j] + f * g.eta[base + (j + 1) % g.NT]
+}
+
+// one frame ---------------------------------------------------------------------------------------------------
+function draw(g, v, index, columns, t) {
+  const {K, NR, NT, surface, eta, q, sx, sy} = g, n = NR * NT
+  for (let k = 0; k < K; k++) q[k] = columns[k][index]
+  for (let p = 0; p < n; p++) {
+    let s = 0
+    for (let k = 0; k < K; k++) s += q[k] * surface[k * n + p]
+    eta[p] = s
+  }
+  top.data.eta.set(eta)
+  for (let i = 0; i < NR; i++)
+    for (let j = 0; j < NT; j++) {
+      const p = i * NT + j, x = g.r[i] * g.cos[j], y = g.r[i] * g.sin[j]
+      sx[p] = v.px(x, y); sy[p] = v.py(x, y, eta[p])
+    }
+  const {xs, ys} = surf.data, cells = surf.data.eta
+  for (let m = 0; m < v.order.length; m++) {
+    const c = v.order[m], i = Math.floor(c / NT), j = c % NT, jn = (j + 1) % NT
+    const corners = [i * NT + j, (i + 1) * NT + j, (i + 1) * NT + jn, i * NT + jn]
+    let mean = 0
+    for (let k = 0; k < 4; k++) { xs[m][k] = sx[corners[k]]; ys[m][k] = sy[corners[k]]; mean += eta[corners[k]] / 4 }
+    cells[m] = mean
+  }
+  // the wall: its trace on top, the liquid seen through its front half
+  const ring = Array.from({length: NT + 1}, (_, j) => (NR - 1) * NT + j % NT)
+  over.data.xs[4] = Float64Array.from(ring, p => sx[p]); over.data.ys[4] = Float64Array.from(ring, p => sy[p])
+  const crest_x = [], crest_y = []
+  for (const a of v.front) { crest_x.push(v.px(A * Math.cos(a), A * Math.sin(a))); crest_y.push(v.py(A * Math.cos(a), A * Math.sin(a), wall_at(g, a))) }
+  for (const a of [...v.front].reverse()) { crest_x.push(v.px(A * Math.cos(a), A * Math.sin(a))); crest_y.push(v.py(A * Math.cos(a), A * Math.sin(a), -v.depth)) }
+  under.data.xs[2] = Float64Array.from(crest_x); under.data.ys[2] = Float64Array.from(crest_y)
+  // the crest's direction in the top view: the wall's first azimuthal harmonic
+  let c1 = 0, s1 = 0
+  for (let j = 0; j < NT; j++) { c1 += eta[(NR - 1) * NT + j] * g.cos[j]; s1 += eta[(NR - 1) * NT + j] * g.sin[j] }
+  const crest_angle = Math.atan2(s1, c1), shown = Math.hypot(c1, s1) > 1e-9
+  Object.assign(crest.data, {xs: [shown ? Float64Array.of(0, 0.58 * Math.cos(crest_angle)) : new Float64Array(0)],
+                             ys: [shown ? Float64Array.of(0, 0.58 * Math.sin(crest_angle)) : new Float64Array(0)]})
+  // the unrolled wall: rows of equal time steps over the window ending now (row 0 at the bottom)
+  const image_data = image.data.image[0], [rows, width] = image_data.shape, span = settings.data.window[0], wall = g.wall
+  if (width === NT) {
+    for (let row = 0; row < rows; row++) {
+      const time = t[index] - span + (row + 0.5) * span / rows
+      const k_row = time < t[0] ? -1 : nearest(t, time)
+      for (let j = 0; j < NT; j++) {
+        let s = 0
+        if (k_row >= 0) for (let k = 0; k < K; k++) s += columns[k][k_row] * wall[k * NT + j]
+        image_data[row * NT + j] = k_row >= 0 ? s : NaN
+      }
+    }
+  }
+  label.data.text[0] = `t = ${t[index].toFixed(1)}${live() ? " (live)" : ""}`
+  for (const source of [top, surf, under, over, crest, image, label]) source.change.emit()
+  S.frames += 1
+  S.drawn = index
+}
+
+function advance(time) {  // move the live playback on; return whether to keep animating
+  const P = S.play
+  if (P == null) return false
+  const lag = P.end - P.shown, target = Math.max(P.span, 1e-9)
+  const rate = P.rate * Math.min(2, Math.max(0.5, lag / target))
+  P.shown = Math.min(P.end, P.shown + (time - P.last) * rate)
+  if (P.end - P.shown > 4 * target) P.shown = P.end - target  // far behind (the tab was hidden): catch up
+  P.last = time
+  return P.shown < P.end || time - P.at < 250
+}
+
+function arrived(time) {  // a new piece (or a new history) came in
+  const t = history.data.t
+  if (!live() || t == null || t.length === 0) { S.play = null; return }
+  const end = t[t.length - 1], P = S.play
+  if (P == null || end < P.end) {
+    S.play = {shown: t[0], end, at: time, last: time, rate: 0, span: end - t[0]}
+    return
+  }
+  const span = end - P.end, interval = time - P.at
+  if (span > 0 && interval > 0) {
+    P.rate = P.rate > 0 ? 0.7 * P.rate + 0.3 * span / interval : span / interval
+    P.span = span
+  }
+  P.end = end; P.at = time
+}
+
+function frame(time) {
+  S.queued = false
+  const t = history.data.t
+  if (S.geometry == null) { S.geometry = geometry(); S.view = null }
+  const g = S.geometry
+  if (g == null || t == null || t.length === 0) return
+  const columns = g.names.map(name => history.data[name])
+  if (columns.some(c => c == null || c.length !== t.length)) return
+  if (S.view == null) { S.view = projection(g); S.drawn = -1 }
+  let index
+  if (live()) {
+    const going = S.play != null && advance(time)
+    index = S.play == null ? t.length - 1 : last_at_or_before(t, S.play.shown)
+    const view = Bokeh.index.find_one(fig3d)
+    if (going && view != null && view.el.offsetParent != null) request()
+  } else {
+    index = Math.min(Math.max(scrubber()?.value ?? t.length - 1, 0), t.length - 1)
+  }
+  if (index !== S.drawn || S.redraw) { S.redraw = false; draw(g, S.view, index, columns, t) }
+}
+
+function request() {
+  if (!S.queued) { S.queued = true; requestAnimationFrame(frame) }
+}
+
+// what triggered this call ------------------------------------------------------------------------------------
+if (cb_obj === basis) {
+  S.geometry = null
+} else if (cb_obj === settings) {
+  S.view = null
+} else if (cb_obj === history) {
+  arrived(now)
+  S.redraw = true
+} else if (cb_obj?.event_name === "panstart") {
+  S.turn = {azimuth: S.azimuth, elevation: S.elevation}
+} else if (cb_obj?.event_name === "pan" && S.turn != null) {
+  S.azimuth = S.turn.azimuth - 0.01 * cb_obj.delta_x
+  S.elevation = Math.min(1.45, Math.max(0.12, S.turn.elevation + 0.01 * cb_obj.delta_y))
+  S.view = null
+} else if (cb_obj?.event_name === "doubletap") {
+  Object.assign(S, VIEW)
+  S.view = null
+}
+request()
