@@ -44,7 +44,7 @@ class TankFeed(param.Parameterized):
 
     shown = param.Boolean(True, label="Tank view", doc="Whether the tank view is open (it is fed and drawn only then).")
     n_r = param.Integer(24, allow_None=True, label="Grid n_r", doc="Radii of the plotting grid (checked with a message).")
-    n_theta = param.Integer(96, allow_None=True, label="Grid n_θ", doc="Angles of the plotting grid (checked with a message).")
+    n_theta = param.Integer(96, allow_None=True, label="Grid n_θ", doc="Angles of the plotting grid (checked likewise).")
     goto = param.Number(None, allow_None=True, label="Go to t", doc="Show the recompute sample nearest this time.")
     index = param.Integer(0, doc="The shown sample of the recompute history (the scrubber's value).")
     samples = param.Integer(0, doc="Number of samples of the recompute history (0 in run-live mode).")
@@ -52,7 +52,7 @@ class TankFeed(param.Parameterized):
     live = param.Boolean(False, doc="Whether the view follows the live run (True) or the recompute history.")
     basis = param.ClassSelector(class_=ModalBasis, default=None, allow_None=True, doc="Mode shapes on the grid.")
     shape = param.ClassSelector(class_=TankShape, default=None, allow_None=True, doc="The tank as drawn.")
-    report = param.ClassSelector(class_=TankReport, default=None, allow_None=True, doc="What the view says about the history.")
+    report = param.ClassSelector(class_=TankReport, default=None, allow_None=True, doc="What the view says of the history.")
     problem = param.String("", doc="Why a grid or time input was refused, or the report failed ('' if nothing).")
 
     def __init__(self, state: AppState, recompute: LatestTask, live: LiveRunner, executor: Executor,

@@ -178,9 +178,8 @@ class TankView:
             if report is not None:
                 self._show_limit(max(report.limit, 1e-6), keep_slightly_larger=feed.live)
             window = report.window if report is not None else wall_window(self.state.nu_x)
-            nan = float("nan")
-            self.settings.data = {"depth": [shape.depth], "baffle_inner": [nan if shape.baffle_inner is None else shape.baffle_inner],
-                                  "baffle_depth": [nan if shape.baffle_depth is None else shape.baffle_depth],
+            baffle = (np.nan, np.nan) if shape.baffle_inner is None else (shape.baffle_inner, shape.baffle_depth)
+            self.settings.data = {"depth": [shape.depth], "baffle_inner": [baffle[0]], "baffle_depth": [baffle[1]],
                                   "limit": [self.mapper.high], "window": [window], "live": [feed.live]}
             circle = np.linspace(0, 2 * np.pi, 121)
             rings = [(0.5, "solid")] + ([(shape.baffle_inner, "dashed")] if shape.baffle_inner is not None else [])
