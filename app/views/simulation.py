@@ -51,7 +51,7 @@ def simulation_view(session: AppSession) -> pn.Column:
     phases = pn.Column(pn.pane.Markdown("**Nonplanar modes: phase portraits**", margin=(0, 10)),
                        pn.pane.Bokeh(phase_portraits(session.source)), width=360)
     tank = tank_view(session)
-    shown = pn.widgets.Toggle.from_param(session.tank.param.shown, width=110, button_type="default")
+    shown = pn.widgets.Toggle.from_param(session.tank.param.shown, width=110)
     return pn.Column(
         pn.Row(mode, transport(session), pn.layout.HSpacer(), shown, download(session), sizing_mode="stretch_width"),
         status(session),

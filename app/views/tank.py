@@ -87,7 +87,7 @@ class TankView:
         self.settings = _empty("depth", "baffle_inner", "baffle_depth", "limit", "window", "live")
         self.image = ColumnDataSource({"image": [np.full((WALL_ROWS, 1), np.nan, dtype=np.float32)]})
         self.outline = _empty("xs", "ys", "dash")
-        self.player = pn.widgets.Player(name="Scrub the history (sample)", start=0, end=1, value=0, width=VIEW_3D[0],
+        self.player = pn.widgets.Player(label="Scrub the history (sample)", start=0, end=1, value=0, width=VIEW_3D[0],
                                         interval=PLAY_INTERVAL_MS, loop_policy="once", show_loop_controls=False,
                                         visible_buttons=["first", "previous", "pause", "play", "next", "last"],
                                         scale_buttons=0.8, height=70, margin=(0, 5), css_classes=[SCRUBBER])
