@@ -44,7 +44,11 @@ def download(session: AppSession) -> pn.widgets.FileDownload:
 
 def simulation_view(session: AppSession) -> pn.Column:
     """Return the live view: controls on top, time histories left, phase portraits and the tank view right (the
-    tank view's validity class under the run's summary; the tank view can be closed)."""
+    tank view's validity class under the run's summary; the tank view can be closed).
+
+    A flex box, not a Row: with the tank view in a Row, the page built in the lazy tabs never reported itself
+    rendered (BokehJS's "document idle"), so it never started.
+    """
     mode = pn.widgets.RadioButtonGroup.from_param(session.state.param.mode, color="primary",
                                                   variant="outline")
     histories = pn.pane.Bokeh(time_histories(session.source), sizing_mode="stretch_width", min_width=320)

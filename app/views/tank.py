@@ -1,8 +1,9 @@
 """The tank view beside the phase portraits: the free surface in 3D, the top view of η and the unrolled wall.
 
 - 3D: the tank (wall, and the baffle ring when there is one) with the surface coloured by η, an orthographic
-  projection that the browser draws and turns when dragged (double-click turns it back).
-- Top view: η over the disc on the plotting grid's cells, the crest's direction as a ray from the centre.
+  projection that the browser draws and turns when dragged (double-click turns it back); its polygons join the
+  grid's nodes two by two on the 24 × 96 grid (a quarter of the polygons to paint per frame).
+- Top view: η over the disc (a raster interpolated between the grid's nodes), the crest's direction as a ray.
 - Unrolled wall: η(a, θ, t) over the last :data:`~app.surface_data.WALL_PERIODS` forcing periods up to the shown
   time, time upwards; a planar wave shows a standing pattern, a swirl diagonal stripes. Its crest's motion is
   stated in words below it.
@@ -32,7 +33,6 @@ from bokeh.models import (
     Range1d,
     Text,
 )
-from bokeh.models.glyphs import AnnularWedge
 from bokeh.palettes import RdBu11, interp_palette
 from bokeh.plotting import figure
 
@@ -50,6 +50,9 @@ VIEW_3D = (340, 270)
 TOP_FRAME = 250
 WALL_SIZE = (340, 200)
 """Pixels: the 3D figure (its ranges are its pixels), the top view's square frame, the unrolled wall's figure."""
+
+TOP_PIXELS = 120
+"""Pixels of the top view's raster across the tank (each interpolated between the grid's four nearest nodes)."""
 
 WALL_ROWS = 200
 """Time rows of the unrolled wall (25 per period over 8 periods)."""
@@ -126,8 +129,8 @@ class TankView:
         """Return the three figures and the sources the renderer draws into (by the names it uses)."""
         drawn = {name: _empty(*columns) for name, columns in {
             "under": ("xs", "ys", "color", "alpha"), "under_lines": ("xs", "ys", "color"), "surf": ("xs", "ys", "eta"),
-            "over": ("xs", "ys", "color", "width"), "top": ("inner", "outer", "start", "end", "eta"),
-            "crest": ("xs", "ys")}.items()}
+            "over": ("xs", "ys", "color", "width"), "crest": ("xs", "ys")}.items()}
+        drawn["top"] = ColumnDataSource({"image": [np.full((TOP_PIXELS, TOP_PIXELS), np.nan, dtype=np.float32)]})
         drawn["label"] = ColumnDataSource({"x": [8], "y": [VIEW_3D[1] - 8], "text": [""]})
         colour = {"field": "eta", "transform": self.mapper}
         fig3d = _bare(*VIEW_3D, x_range=Range1d(0, VIEW_3D[0]), y_range=Range1d(0, VIEW_3D[1]))
@@ -139,8 +142,7 @@ class TankView:
                                               text_color="#333333"))
         top = _bare(None, None, frame_width=TOP_FRAME, frame_height=TOP_FRAME, x_range=Range1d(-0.56, 0.56),
                     y_range=Range1d(-0.56, 0.56), min_border_left=45, min_border_right=10)
-        add_glyph(top, drawn["top"], AnnularWedge(x=0, y=0, inner_radius="inner", outer_radius="outer", start_angle="start",
-                                                  end_angle="end", fill_color=colour, line_color=colour, line_width=0.4))
+        add_glyph(top, drawn["top"], Image(image="image", x=-0.5, y=-0.5, dw=1.0, dh=1.0, color_mapper=self.mapper))
         add_glyph(top, self.outline, MultiLine(xs="xs", ys="ys", line_color="#4d4d4d", line_dash="dash", line_width=1.2))
         add_glyph(top, drawn["crest"], MultiLine(xs="xs", ys="ys", line_color="#1f4e79", line_width=2.5))
         top.add_layout(ColorBar(color_mapper=self.mapper, title="η (d)", width=10, padding=4, label_standoff=4,
@@ -212,6 +214,31 @@ class TankView:
             self.crest.object = crest
 
 
-def tank_view(session: AppSession) -> TankView:
-    """Return the tank view of ``session``'s page (see the module docstring)."""
-    return TankView(session)
+class TankSlots:
+    """Where the tank view goes on the page: :attr:`panel` beside the phase portraits and :attr:`validity` under the
+    run's summary, empty until the view is built (see :func:`tank_view`)."""
+
+    def __init__(self, session: AppSession):
+        self.panel = pn.Column(width=VIEW_3D[0] + 10, margin=0, visible=session.tank.param.shown)
+        self.validity = pn.Column(sizing_mode="stretch_width", margin=0)
+        self.view: TankView | None = None
+
+    def fill(self, session: AppSession) -> None:
+        """Build the tank view into the slots (once)."""
+        if self.view is not None:
+            return
+        with pn.config.set(design=None):  # styled by the template like the page's first contents (cf. deferred_card)
+            self.view = TankView(session)
+        self.panel.objects = [self.view.panel]
+        self.validity.objects = [self.view.validity]
+
+
+def tank_view(session: AppSession) -> TankSlots:
+    """Return the tank view of ``session``'s page (see the module docstring), built once the page is shown.
+
+    A page load then sends the rest of the page without waiting for the tank's figures and widgets (about a third
+    of the Simulation tab's models); they follow a moment later. Outside a served page it is built at once.
+    """
+    slots = TankSlots(session)
+    pn.state.onload(lambda: slots.fill(session))
+    return slots

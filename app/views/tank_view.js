@@ -45,21 +45,35 @@ function geometry() {
   const d = basis.data
   if (d.names == null || d.names.length === 0 || d.names[0].length === 0) return null
   const names = d.names[0], r = d.r[0], theta = d.theta[0]
-  const K = names.length, NR = r.length, NT = theta.length, NQ = (NR - 1) * NT
+  const K = names.length, NR = r.length, NT = theta.length
   const cos = Float64Array.from(theta, Math.cos), sin = Float64Array.from(theta, Math.sin)
-  const dr = r[1] - r[0], half = Math.PI / NT
-  const inner = new Float64Array(NR * NT), outer = new Float64Array(NR * NT)
-  const start = new Float64Array(NR * NT), end = new Float64Array(NR * NT)
-  for (let i = 0; i < NR; i++)
-    for (let j = 0; j < NT; j++) {
-      const p = i * NT + j
-      inner[p] = Math.max(r[i] - dr / 2, 0); outer[p] = Math.min(r[i] + dr / 2, A)
-      start[p] = theta[j] - half; end[p] = theta[j] + half
+  // the top view: pixels of the raster, each interpolated between its four nearest nodes of the polar grid
+  const raster = top.data.image[0], [RY, RX] = raster.shape, corner = new Int32Array(4 * RX * RY), weight = new Float64Array(4 * RX * RY)
+  for (let a = 0; a < RY; a++)
+    for (let c = 0; c < RX; c++) {
+      const p = a * RX + c, x = -A + (c + 0.5) * 2 * A / RX, y = -A + (a + 0.5) * 2 * A / RY, rp = Math.hypot(x, y)
+      if (rp > A) { corner[4 * p] = -1; continue }
+      const u = rp / r[NR - 1] * (NR - 1), i = Math.min(Math.floor(u), NR - 2), fi = u - i
+      const v = (Math.atan2(y, x) + 2 * Math.PI) % (2 * Math.PI) / (2 * Math.PI) * NT, j = Math.floor(v) % NT, fj = v - Math.floor(v)
+      const jn = (j + 1) % NT
+      corner.set([i * NT + j, (i + 1) * NT + j, i * NT + jn, (i + 1) * NT + jn], 4 * p)
+      weight.set([(1 - fi) * (1 - fj), fi * (1 - fj), (1 - fi) * fj, fi * fj], 4 * p)
     }
-  Object.assign(top.data, {inner, outer, start, end, eta: new Float64Array(NR * NT)})
+  // the 3D surface: cells of up to 2 × 2 grid cells (fewer polygons to paint; the nodes are the grid's)
+  const rings = [], spokes = []
+  for (let i = 0; i < NR - 1; i += NR > 12 ? 2 : 1) rings.push(i)
+  rings.push(NR - 1)
+  for (let j = 0; j < NT; j += NT % 2 === 0 && NT >= 48 ? 2 : 1) spokes.push(j)
+  const cells = []
+  for (let a = 0; a + 1 < rings.length; a++)
+    for (let b = 0; b < spokes.length; b++) {
+      const i0 = rings[a], i1 = rings[a + 1], j0 = spokes[b], j1 = spokes[(b + 1) % spokes.length]
+      cells.push([i0 * NT + j0, i1 * NT + j0, i1 * NT + j1, i0 * NT + j1])
+    }
+  const NQ = cells.length
   const xs = Array.from({length: NQ}, () => new Float64Array(4)), ys = Array.from({length: NQ}, () => new Float64Array(4))
   Object.assign(surf.data, {xs, ys, eta: new Float64Array(NQ)})
-  return {names, r, theta, K, NR, NT, NQ, cos, sin, surface: d.surface[0], wall: d.wall[0],
+  return {names, r, theta, K, NR, NT, NQ, cells, corner, weight, cos, sin, surface: d.surface[0], wall: d.wall[0],
           eta: new Float64Array(NR * NT), q: new Float64Array(K), sx: new Float64Array(NR * NT), sy: new Float64Array(NR * NT)}
 }
 
@@ -76,10 +90,8 @@ function projection(g) {
   const py = (x, y, z) => ky * (cy + scale * (-(x * ca + y * sa) * se + z * ce))
   const toward = (x, y) => x * ca + y * sa  // horizontal distance towards the viewer
   const order = Array.from({length: g.NQ}, (_, n) => n)
-  const centre = order.map(n => {
-    const i = Math.floor(n / g.NT), j = n % g.NT, rc = 0.5 * (g.r[i] + g.r[i + 1]), tc = g.theta[j] + Math.PI / g.NT
-    return toward(rc * Math.cos(tc), rc * Math.sin(tc))
-  })
+  const centre = g.cells.map(c => c.reduce((sum, p) => sum + toward(g.r[Math.floor(p / g.NT)] * g.cos[p % g.NT],
+                                                                 g.r[Math.floor(p / g.NT)] * g.sin[p % g.NT]), 0))
   order.sort((m, n) => centre[m] - centre[n])  // far cells first: the near ones are painted over them
   const arc = (from, to, count) => Array.from({length: count}, (_, k) => from + (to - from) * k / (count - 1))
   const front = arc(S.azimuth - Math.PI / 2, S.azimuth + Math.PI / 2, 49)
@@ -127,19 +139,23 @@ function draw(g, v, index, columns, t) {
     for (let k = 0; k < K; k++) s += q[k] * surface[k * n + p]
     eta[p] = s
   }
-  top.data.eta.set(eta)
+  const raster = top.data.image[0], {corner, weight} = g
+  for (let p = 0; p < raster.length; p++) {
+    const q4 = 4 * p
+    raster[p] = corner[q4] < 0 ? NaN : weight[q4] * eta[corner[q4]] + weight[q4 + 1] * eta[corner[q4 + 1]] +
+                                       weight[q4 + 2] * eta[corner[q4 + 2]] + weight[q4 + 3] * eta[corner[q4 + 3]]
+  }
   for (let i = 0; i < NR; i++)
     for (let j = 0; j < NT; j++) {
       const p = i * NT + j, x = g.r[i] * g.cos[j], y = g.r[i] * g.sin[j]
       sx[p] = v.px(x, y); sy[p] = v.py(x, y, eta[p])
     }
-  const {xs, ys} = surf.data, cells = surf.data.eta
+  const {xs, ys} = surf.data, shade = surf.data.eta
   for (let m = 0; m < v.order.length; m++) {
-    const c = v.order[m], i = Math.floor(c / NT), j = c % NT, jn = (j + 1) % NT
-    const corners = [i * NT + j, (i + 1) * NT + j, (i + 1) * NT + jn, i * NT + jn]
+    const corners = g.cells[v.order[m]]
     let mean = 0
     for (let k = 0; k < 4; k++) { xs[m][k] = sx[corners[k]]; ys[m][k] = sy[corners[k]]; mean += eta[corners[k]] / 4 }
-    cells[m] = mean
+    shade[m] = mean
   }
   // the wall: its trace on top, the liquid seen through its front half
   const ring = Array.from({length: NT + 1}, (_, j) => (NR - 1) * NT + j % NT)

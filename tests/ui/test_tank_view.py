@@ -2,8 +2,8 @@
 ``free_surface`` of that state, recomputed here), follows the scrubber and the time input, animates with the live
 run, refuses a bad grid or time with the page's message, and logs no error. Screenshots go to each test's tmp folder.
 
-The frames are read from BokehJS's document (``Bokeh.documents[0]``): the top view's source, and the counter of
-frames drawn that the renderer keeps on the mode shapes' source (``tank_state``).
+The frames are read from BokehJS's document (``Bokeh.documents[0]``): the surface at the grid's nodes and the counter
+of frames drawn, which the renderer keeps on the mode shapes' source (``tank_state``).
 """
 
 from __future__ import annotations
@@ -18,11 +18,10 @@ from slosh_core.surface import PolarGrid, free_surface
 pytestmark = pytest.mark.ui
 
 MODELS = "[...Bokeh.documents[0]._all_models.values()]"
-TOP = f"{MODELS}.find(m => m.type == 'ColumnDataSource' && m.data.inner !== undefined)"
-STATE = f"{MODELS}.find(m => m.type == 'ColumnDataSource' && m.data.surface !== undefined).tank_state"
+STATE = f"({MODELS}.find(m => m.type == 'ColumnDataSource' && m.data.surface !== undefined) ?? {{}}).tank_state"
 LABEL = f"{MODELS}.find(m => m.type == 'ColumnDataSource' && m.data.text !== undefined && m.data.x !== undefined)"
 DRAWN = f"() => {{ const s = {STATE}; return s !== undefined && s.frames > 0 }}"
-FRAME = (f"() => ({{eta: Array.from(({TOP}).data.eta), index: ({STATE}).drawn, frames: ({STATE}).frames, "
+FRAME = (f"() => ({{eta: Array.from(({STATE}).geometry.eta), index: ({STATE}).drawn, frames: ({STATE}).frames, "
          f"label: ({LABEL}).data.text[0]}})")
 CHANGED = f"(before) => ({STATE}).drawn != before"
 
@@ -85,7 +84,7 @@ def test_bad_grid_or_time_input_gets_the_pages_message(app_page, console_errors)
     page.get_by_text("Tank view grid: n_r = 1 is not allowed: it must be a whole number from 2 to 64").wait_for()
     n_r.fill("12")
     n_r.press("Enter")
-    page.wait_for_function(f"() => ({TOP}).data.eta.length == 12 * 96")
+    page.wait_for_function(f"() => ({STATE}).geometry?.eta.length == 12 * 96")
     assert page.locator(".alert-danger").is_hidden()
     goto = page.get_by_label("Go to t")
     goto.fill("700")
