@@ -43,6 +43,7 @@ from .state import (
     modal_fields,
 )
 from .studies import ResponseStudy, StabilityStudy
+from .tank import TankFeed
 
 log = logging.getLogger(__name__)
 
@@ -59,6 +60,9 @@ ANALYSIS_URL_PARAMETERS = {"nu_from": "nu_from", "nu_to": "nu_to", "nu_step": "n
 
 RESPONSE_URL_PARAMETERS = {"compare": "compare", "overlay": "overlay"}
 """Response-tab choices carried by the URL."""
+
+TANK_URL_PARAMETERS = {"shown": "tank"}
+"""Whether the tank view is open, carried by the URL."""
 
 
 def live_rows(dt: float) -> int:
@@ -119,6 +123,8 @@ class AppSession(param.Parameterized):
         self.live.param.watch(self._stream_chunk, "chunk")
         self.live.param.watch(self._refresh_message, "error")
         self.live.param.watch(self._live_summary, "playing")
+        self.tank = TankFeed(self.state, self.recompute, self.live, executor, dispatch, LIVE_WINDOW)
+        self.tank.param.watch(self._refresh_message, "problem")
 
     # lifecycle ------------------------------------------------------------------------------------------
     def start(self) -> None:
@@ -139,6 +145,7 @@ class AppSession(param.Parameterized):
             self.state.param.watch(lambda _event: self._sync_modal_fields(location), "mode_set")
             location.sync(self.analysis, ANALYSIS_URL_PARAMETERS, on_error=self._url_rejected)
             location.sync(self.response, RESPONSE_URL_PARAMETERS, on_error=self._url_rejected)
+            location.sync(self.tank, TANK_URL_PARAMETERS, on_error=self._url_rejected)
         if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
             pn.state.on_session_destroyed(lambda _context: self.close())
 
@@ -148,6 +155,7 @@ class AppSession(param.Parameterized):
         self.recompute.close()
         self.model.close()
         self.live.close()
+        self.tank.close()
         self.response.close()
         self.stability.close()
         log.info("slosh session closed: its background work is stopped")
@@ -213,7 +221,7 @@ class AppSession(param.Parameterized):
 
     def _refresh_message(self, *_events) -> None:
         runner_error = self.recompute.error if self.state.mode == "recompute" else self.live.error
-        self.message = self.state.problem() or runner_error or self._link_problem
+        self.message = self.state.problem() or runner_error or self._link_problem or self.tank.problem
 
     def _show_run(self, *_events) -> None:
         result = self.recompute.result

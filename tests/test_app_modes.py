@@ -151,7 +151,7 @@ def test_the_plots_follow_the_run(session):
     [choice] = view.select(pn.widgets.MultiChoice)
     assert session.portraits == ["q2", "q5"] and list(choice.options) == list(dof_names_of(DEFAULT_MODE_SET))
     session.state.mode_set = "8"
-    histories, portraits = (p.object for p in view.select(pn.pane.Bokeh))
+    histories, portraits = [p.object for p in view.select(pn.pane.Bokeh)][:2]  # then the tank view's figures
     figures = [fig for fig, *_ in histories.children]
     assert [fig.left[0].axis_label for fig in figures] == [*EIGHT, "η(a,0)"]
     assert {r.data_source for fig in figures for r in fig.renderers} == {session.source}

@@ -1,4 +1,4 @@
-"""The live view: mode, transport (play / pause / reset / speed), messages, CSV export and the plots."""
+"""The live view: mode, transport (play / pause / reset / speed), messages, CSV export, the plots and the tank."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import panel as pn
 from ..session import AppSession
 from .history import time_histories
 from .phase import PORTRAIT_WIDTH, phase_portraits
+from .tank import tank_view
 
 
 def transport(session: AppSession) -> pn.Row:
@@ -56,15 +57,23 @@ def phase_column(session: AppSession) -> pn.Column:
 
 
 def simulation_view(session: AppSession) -> pn.Column:
-    """Return the live view: controls on top, time histories left, phase portraits right; the figures are built
-    again for the coordinates of a run of another mode set."""
+    """Return the live view: controls on top, time histories left, phase portraits and the tank view right (the
+    tank view's validity class under the run's summary; the tank view can be closed); the figures are built
+    again for the coordinates of a run of another mode set.
+
+    A flex box, not a Row: with the tank view in a Row, the page built in the lazy tabs never reported itself
+    rendered (BokehJS's "document idle"), so it never started.
+    """
     mode = pn.widgets.RadioButtonGroup.from_param(session.state.param.mode, color="primary",
                                                   variant="outline")
-    histories = pn.pane.Bokeh(time_histories(session.source), sizing_mode="stretch_width", min_width=400)
+    histories = pn.pane.Bokeh(time_histories(session.source), sizing_mode="stretch_width", min_width=320)
     session.param.watch(lambda _event: setattr(histories, "object", time_histories(session.source)), "coordinates")
+    tank = tank_view(session)
+    shown = pn.widgets.Toggle.from_param(session.tank.param.shown, width=110)
     return pn.Column(
-        pn.Row(mode, transport(session), pn.layout.HSpacer(), download(session), sizing_mode="stretch_width"),
+        pn.Row(mode, transport(session), pn.layout.HSpacer(), shown, download(session), sizing_mode="stretch_width"),
         status(session),
-        pn.Row(histories, phase_column(session), sizing_mode="stretch_width"),
+        tank.validity,
+        pn.FlexBox(histories, phase_column(session), tank.panel, flex_wrap="nowrap", sizing_mode="stretch_width"),
         sizing_mode="stretch_width",
     )
