@@ -13,6 +13,7 @@
 
 const A = 0.5
 const SCRUBBER = "tank-scrubber"
+const DEFER_MS = 150  // after a new run, the tank waits this long so that the page's other plots paint first
 const VIEW = {azimuth: -1.25, elevation: 0.8}
 const S = basis.tank_state ??= {...VIEW, frames: 0, queued: false, geometry: null, view: null, play: null, drawn: -1, redraw: false}
 const now = performance.now()
@@ -249,6 +250,10 @@ if (cb_obj === basis) {
 } else if (cb_obj === history) {
   arrived(now)
   S.redraw = true
+  if (!live()) {  // a new recomputed run: let the time histories and portraits paint first, then draw the tank
+    clearTimeout(S.deferred)
+    S.deferred = setTimeout(request, DEFER_MS)
+  }
 } else if (cb_obj?.event_name === "panstart") {
   S.turn = {azimuth: S.azimuth, elevation: S.elevation}
 } else if (cb_obj?.event_name === "pan" && S.turn != null) {
@@ -259,4 +264,4 @@ if (cb_obj === basis) {
   Object.assign(S, VIEW)
   S.view = null
 }
-request()
+if (!(cb_obj === history && !live())) request()
