@@ -332,9 +332,10 @@ def empty_boundary_columns() -> Columns:
 
 
 # ---------------------------------------------------------------------------------------- model validity
-VALIDITY_COLORS = {"marginal": "#fdb863", "outside": "#b2182b"}
-"""Shading of the frequencies and regions where the weakly nonlinear model is marginal or outside its range."""
-VALIDITY_ALPHA = {"marginal": 0.12, "outside": 0.14}
+VALIDITY_COLORS = {"marginal": "#969696", "outside": "#252525"}
+"""Shading of the frequencies and regions where the weakly nonlinear model is marginal or outside its range: greys,
+so that they read apart from the data's colours (the set's orange region, the red ν_x line)."""
+VALIDITY_ALPHA = {"marginal": 0.12, "outside": 0.16}
 
 
 def validity_column_names() -> list[str]:
@@ -415,5 +416,5 @@ def validity_summary(vmap, found: BifurcationSet) -> str:
         i = int(np.argmin(np.abs(vmap.E_ex - found.E_min)))
         j = int(np.argmin(np.abs(vmap.nu_x - found.nu_min)))
         at_min = f"; near E_min it is {vmap.cls[i][j] or 'not computed'} (η_w/a ≈ {vmap.wall[i, j]:.2f})"
-    return (f"**Model validity**: shaded orange where the planar response is marginal, red where it is outside the "
-            f"weakly nonlinear range; {where}{at_min}.")
+    return (f"**Model validity**: shaded light grey where the planar response is marginal, dark grey where it is "
+            f"outside the weakly nonlinear range; {where}{at_min}.")

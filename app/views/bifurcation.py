@@ -116,7 +116,8 @@ def set_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
     fig.add_tools(HoverTool(renderers=[shading], tooltips=[("planar response", "@cls the model's range"),
                                                            ("wall wave", "@wall{0.00} a")]))
     add_legend(fig, [("planar response unstable: swirling", [region]),
-                  ("model range: marginal (orange), outside (red)", [shading]), ("boundary (interval ends)", [ends]),
+                  ("model range: marginal (light grey), outside (dark grey)", [shading]),
+                  ("boundary (interval ends)", [ends]),
                   ("E_min", [minimum]), ("linear frequencies ν1, ν_a, ν_b", [linear]),
                   ("current point (click to move)", [current])], location="top_left", click_policy="hide")
     return fig
