@@ -38,8 +38,8 @@ KEY = ("Solid line, circles: up sweep; dashed, triangles: down sweep; filled mar
        "response, open: planar. Stability overlay (current system, from continuation): wide grey, the stable planar "
        "periodic response; wide purple, the stable swirling one; dotted where unstable; symbols, the special points "
        "(▲ pitchfork, ■ fold, ◆ Neimark–Sacker; hover for details). Shaded bands: the current system's sweep is "
-       "marginal (light grey) or outside (dark grey) the weakly nonlinear model's range there (docs/model.md §11). The red line "
-       "is the current ν_x: click a plot to move it.")
+       "marginal (light grey) or outside (dark grey) the weakly nonlinear model's range there (docs/model.md §11). "
+       "The red line is the current ν_x: click a plot to move it.")
 
 
 def amplitude_figure(session: AppSession, name: str, x_range, style: AxisStyle) -> figure:
