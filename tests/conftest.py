@@ -42,3 +42,26 @@ def isolated_app(tmp_path, monkeypatch):
     yield
     STABILITY_RESULTS.clear()
     reset_panel_state()
+
+
+@pytest.fixture
+def clock():
+    """A manual clock for the live runner (``clock.tick()`` advances it)."""
+    from app.testing import ManualClock
+
+    return ManualClock()
+
+
+@pytest.fixture
+def session(clock):
+    """A started dashboard session running its work inline, with short runs (t = 0 … 50, dt 0.1); modules that
+    need another session define their own ``session`` fixture."""
+    from app.runner import run_inline
+    from app.session import AppSession
+    from app.testing import ImmediateExecutor
+
+    s = AppSession(executor=ImmediateExecutor(), dispatch=run_inline, clock=clock)
+    s.state.param.update(t_end=50, dt=0.1)
+    s.start()
+    yield s
+    s.close()

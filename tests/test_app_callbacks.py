@@ -38,18 +38,6 @@ PHASE_PAIRS = phase_pairs(("q2", "q5"))
 pytestmark = pytest.mark.usefixtures("panel_state")
 
 
-@pytest.fixture
-def clock():
-    return ManualClock()
-
-
-@pytest.fixture
-def session(clock):
-    s = AppSession(executor=ImmediateExecutor(), dispatch=run_inline, clock=clock)
-    s.state.param.update(**SHORT)
-    s.start()
-    yield s
-    s.close()
 
 
 def expected(state, **changes):

@@ -24,7 +24,7 @@ from app.model_tables import frequency_table
 from app.runner import run_inline
 from app.session import AppSession
 from app.state import AppState
-from app.testing import ImmediateExecutor, ManualClock, ManualExecutor
+from app.testing import ImmediateExecutor, ManualExecutor
 from app.views.bifurcation import bifurcation_view
 from app.views.controls import advanced
 from app.views.response import response_view
@@ -41,10 +41,6 @@ EIGHT = dof_names_of("8")
 
 pytestmark = pytest.mark.usefixtures("isolated_app")
 
-
-@pytest.fixture
-def clock():
-    return ManualClock()
 
 
 def make_session(clock, executor=None) -> AppSession:

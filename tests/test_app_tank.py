@@ -11,8 +11,6 @@ import numpy as np
 import panel as pn
 import pytest
 
-from app.runner import run_inline
-from app.session import AppSession
 from app.surface_data import (
     GRID_LIMITS,
     crest_of,
@@ -24,7 +22,6 @@ from app.surface_data import (
     tank_grid,
     tank_shape,
 )
-from app.testing import ImmediateExecutor, ManualClock
 from app.views.simulation import simulation_view
 from app.views.tank import WALL_ROWS, TankView
 from slosh_core import build_model, preset, simulate
@@ -32,23 +29,9 @@ from slosh_core.params import MODE_SETS
 from slosh_core.surface import PolarGrid, crest_motion, free_surface, wall_trace
 from slosh_core.validity import of_simulation, of_states
 
-SHORT = {"t_end": 50, "dt": 0.1}
-
 pytestmark = pytest.mark.usefixtures("panel_state")
 
 
-@pytest.fixture
-def clock():
-    return ManualClock()
-
-
-@pytest.fixture
-def session(clock):
-    s = AppSession(executor=ImmediateExecutor(), dispatch=run_inline, clock=clock)
-    s.state.param.update(**SHORT)
-    s.start()
-    yield s
-    s.close()
 
 
 def combine(basis, columns: dict, index: int):
