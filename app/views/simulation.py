@@ -57,7 +57,8 @@ def phase_column(session: AppSession) -> pn.Column:
 
 
 def simulation_view(session: AppSession) -> pn.Column:
-    """Return the live view: controls on top, time histories left, phase portraits and the tank view right (the
+    """Return the live view: controls on top, time histories left, phase portraits and under them the tank view
+    right, one column as wide as a portrait, so that the histories keep their width from 1024 px screens up (the
     tank view's validity class under the run's summary; the tank view can be closed); the figures are built
     again for the coordinates of a run of another mode set.
 
@@ -74,6 +75,7 @@ def simulation_view(session: AppSession) -> pn.Column:
         pn.Row(mode, transport(session), pn.layout.HSpacer(), shown, download(session), sizing_mode="stretch_width"),
         status(session),
         tank.validity,
-        pn.FlexBox(histories, phase_column(session), tank.panel, flex_wrap="nowrap", sizing_mode="stretch_width"),
+        pn.FlexBox(histories, pn.Column(phase_column(session), tank.panel, margin=0), flex_wrap="nowrap",
+                   sizing_mode="stretch_width"),
         sizing_mode="stretch_width",
     )
