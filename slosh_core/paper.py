@@ -14,6 +14,10 @@ from typing import NamedTuple
 from .params import SystemParams, preset
 from .sweeps.algorithm import SweepSettings, frequency_grid
 
+TITLE = "Synchronous Hopf-Bifurcation and Damping Osmosis Phenomena of Liquid-Spacecraft Coupled System"
+"""The reference paper's title. Our copy (a text typed from a scan) names neither its authors nor its year or
+venue, so slosh cites it by title alone."""
+
 
 class PrintedFrequencies(NamedTuple):
     """Undamped linear frequencies the paper prints: ``nu1`` the first sloshing mode's (an input of the
