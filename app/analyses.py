@@ -282,10 +282,6 @@ class SetResult:
 
     set: BifurcationSet
     linear: LinearFrequencies
-    validity: ValidityMap | None = None
-    """The planar response's validity class over the set's plane (None if it could not be computed)."""
-    problem: str = ""
-    """Why there is no validity map, '' otherwise."""
 
 
 @dataclass(frozen=True)
@@ -301,7 +297,7 @@ class SetRequest:
     nu_to: float
 
     @classmethod
-    def of(cls, params: SystemParams, settings: AnalysisSettings) -> SetRequest:
+    def of(cls, params: SystemParams, settings: AnalysisSettings):
         p = _without_frequency(params, settings.nu_from).replace(E_ex=float(settings.E_from))
         return cls(p, float(settings.E_from), float(settings.E_to), int(settings.E_count), float(settings.nu_from),
                    float(settings.nu_to))
@@ -313,15 +309,42 @@ class SetRequest:
         def compute() -> SetResult:
             options = BifurcationSetOptions(self.E_from, self.E_to, self.E_count, nu_from=self.nu_from,
                                             nu_to=self.nu_to)
-            found = bifurcation_set(self.params, options, progress=meter, cancel=cancel)
-            meter.step(1, 1, "model validity over the plane")
+            return SetResult(bifurcation_set(self.params, options, progress=meter, cancel=cancel),
+                             linear_frequencies(self.params))
+
+        return _shared(self, compute, meter, cancel)
+
+
+@dataclass(frozen=True)
+class Shading:
+    """The planar response's validity class over the set's plane (``validity`` None if it could not be
+    computed, and ``problem`` says why)."""
+
+    validity: ValidityMap | None
+    problem: str = ""
+
+
+@dataclass(frozen=True)
+class ShadingRequest(SetRequest):
+    """The validity shading of the plane of the :class:`SetRequest` with the same fields.
+
+    Its own request, run after the set, so that the set is drawn as soon as it is found and the shading
+    follows (on a 25 × 10 grid of planar orbits, :data:`VALIDITY_NU_POINTS` × :data:`VALIDITY_E_POINTS`).
+    """
+
+    def run(self, progress: Progress | None = None, cancel: CancelToken | None = None) -> StabilityOutcome:
+        """Return the outcome whose value is a :class:`Shading`."""
+        meter = as_progress(progress)
+
+        def compute() -> Shading:
+            meter.init(1, "model validity over the plane")
             try:
                 plane = planar_validity_map(self.params, np.linspace(self.nu_from, self.nu_to, VALIDITY_NU_POINTS),
                                             np.linspace(self.E_from, self.E_to, min(self.E_count, VALIDITY_E_POINTS)),
                                             cancel=cancel)
             except (ValueError, RuntimeError) as exc:  # the set stands without its shading
-                return SetResult(found, linear_frequencies(self.params), None, f"no validity shading: {exc}")
-            return SetResult(found, linear_frequencies(self.params), plane)
+                return Shading(None, f"no validity shading: {exc}")
+            return Shading(plane)
 
         return _shared(self, compute, meter, cancel)
 

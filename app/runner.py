@@ -22,6 +22,8 @@ import param
 from panel.io.state import set_curdoc
 
 from slosh_core import PRESETS, IntegrationError, simulate
+from slosh_core.bifurcation.plane_validity import planar_validity_map
+from slosh_core.blas import limit_blas_threads
 
 log = logging.getLogger(__name__)
 
@@ -37,9 +39,15 @@ _pools_lock = threading.Lock()
 
 def named_pool(name: str, workers: int, on_create: Callable[[Executor], object] | None = None) -> Executor:
     """Return the process-wide thread pool ``name`` (created on first use with ``workers`` threads; then
-    ``on_create(pool)`` runs once)."""
+    ``on_create(pool)`` runs once).
+
+    Creating a pool also limits BLAS to one thread for the process (:func:`slosh_core.blas.limit_blas_threads`):
+    the pools' threads already use every core, and BLAS threads competing with them made the bifurcation
+    set's validity shading 13 times slower on a busy server.
+    """
     with _pools_lock:
         if name not in _pools:
+            limit_blas_threads()
             _pools[name] = ThreadPoolExecutor(max_workers=workers, thread_name_prefix=name)
             if on_create is not None:
                 on_create(_pools[name])
@@ -52,8 +60,10 @@ def shared_executor() -> Executor:
 
 
 def warm_up() -> None:
-    """Run one step, so the compiled kernels are loaded before the first user's run needs them."""
+    """Run one step and one tiny shooting problem, so the compiled kernels of runs and of the stability analyses
+    are loaded before the first user needs them (about 1 s that a first Bifurcation view would otherwise wait)."""
     simulate(PRESETS["A"], t_end=0.1, dt=0.1)
+    planar_validity_map(PRESETS["A"], [0.9], [0.001])
 
 
 def run_inline(callback: Callable[[], None]) -> None:

@@ -34,6 +34,7 @@ from .analyses import (
     AnalysisSettings,
     DiagramRequest,
     SetRequest,
+    ShadingRequest,
     StabilityOutcome,
     SweepOutcome,
     SweepRequest,
@@ -362,6 +363,7 @@ class StabilityStudy(_Study):
         self.diagram = BackgroundJob(executor, self._dispatch)
         self.set = BackgroundJob(executor, self._dispatch)
         self.track = BackgroundJob(executor, self._dispatch)
+        self.shading = BackgroundJob(executor, self._dispatch)
         self.branch_source = ColumnDataSource(empty_branch_columns(self.series))
         self.swirl_source = ColumnDataSource(empty_swirl_columns(self.series))
         self.points_source = ColumnDataSource(empty_point_columns(self.series))
@@ -381,15 +383,16 @@ class StabilityStudy(_Study):
         self.diagram.param.watch(self._show_diagram, "result")
         self.set.param.watch(self._show_set, "result")
         self.track.param.watch(self._show_track, "result")
+        self.shading.param.watch(self._show_shading, "result")
         for job in self.jobs.values():
             job.param.watch(self._describe, ["status", "progress", "detail", "error", "key", "running_key"])
         self._describe()
 
     @property
     def jobs(self) -> dict[str, BackgroundJob]:
-        return {"diagram": self.diagram, "set": self.set, "track": self.track}
+        return {"diagram": self.diagram, "set": self.set, "track": self.track, "shading": self.shading}
 
-    def requests(self) -> dict[str, DiagramRequest | SetRequest | SweepRequest | None]:
+    def requests(self) -> dict[str, DiagramRequest | SetRequest | ShadingRequest | SweepRequest | None]:
         """Return the current request of each analysis (None where the choices are invalid; see ``message``)."""
         self._problems = {}
         out = {}
@@ -400,7 +403,8 @@ class StabilityStudy(_Study):
             return dict.fromkeys(self.jobs)
         makers = {"diagram": lambda: DiagramRequest.of(params, self.settings),
                   "set": lambda: SetRequest.of(params, self.settings),
-                  "track": lambda: SweepRequest.of(params, self.settings)}
+                  "track": lambda: SweepRequest.of(params, self.settings),
+                  "shading": lambda: ShadingRequest.of(params, self.settings)}
         for name, make in makers.items():
             try:
                 out[name] = make()
@@ -412,7 +416,7 @@ class StabilityStudy(_Study):
     def wanted(self) -> dict[str, bool]:
         """Return which analyses an open tab shows."""
         return {"diagram": self.for_response or self.for_bifurcation, "set": self.for_bifurcation,
-                "track": self.for_bifurcation}
+                "track": self.for_bifurcation, "shading": self.for_bifurcation}
 
     def compute(self, names=None) -> dict[str, Future | None]:
         """Run the analyses ``names`` (default: those the open tabs show) now; return their futures."""
@@ -469,19 +473,22 @@ class StabilityStudy(_Study):
         outcome: StabilityOutcome | None = self.set.result
         if outcome is None:
             self.region_source.data = empty_region_columns()
-            self.validity_source.data = empty_validity_cells()
             self.boundary_source.data = empty_boundary_columns()
             self.minimum_source.data = {"nu": [], "E": []}
             self.linear_source.data = {"x": [], "name": []}
         else:
             found, linear = outcome.value.set, outcome.value.linear
             self.region_source.data = region_columns(found)
-            plane = outcome.value.validity
-            self.validity_source.data = empty_validity_cells() if plane is None else validity_cells(plane)
             self.boundary_source.data = boundary_columns(found)
             has_min = bool(np.isfinite(found.E_min))
             self.minimum_source.data = {"nu": [found.nu_min] if has_min else [], "E": [found.E_min] if has_min else []}
             self.linear_source.data = {"x": [linear.nu[0], linear.nu_a, linear.nu_b], "name": ["ν1", "ν_a", "ν_b"]}
+        self._summarize()
+
+    def _show_shading(self, *_events) -> None:
+        outcome: StabilityOutcome | None = self.shading.result
+        plane = None if outcome is None else outcome.value.validity
+        self.validity_source.data = empty_validity_cells() if plane is None else validity_cells(plane)
         self._summarize()
 
     def _show_track(self, *_events) -> None:
@@ -527,8 +534,11 @@ class StabilityStudy(_Study):
             e_min = (f"E_min = {s.E_min:.5f} at ν_x = {s.nu_min:.4f} (below it the planar response is stable at "
                      "every frequency)" if np.isfinite(s.E_min) else "E_min is not inside the E_ex range")
             lines.append(f"**Bifurcation set**, {len(s.E_ex)} values of E_ex {s.E_ex[0]:g}–{s.E_ex[-1]:g}: {e_min}.")
-            lines.append(validity_summary(outcome.value.validity, s))
-            notes += list(s.notes) + ([outcome.value.problem] if outcome.value.problem else [])
+            notes += list(s.notes)
+            shading = self.shading.result
+            if shading is not None:
+                lines.append(validity_summary(shading.value.validity, s))
+                notes += [shading.value.problem] if shading.value.problem else []
         self.summary = "\n".join(f"- {line}" for line in lines)
         self.notes = notes
 
@@ -542,14 +552,18 @@ class StabilityStudy(_Study):
             return describe
 
         names = {"diagram": "Periodic response, multipliers, special points",
-                 "set": "Bifurcation set", "track": "Sweep for the track"}
+                 "set": "Bifurcation set", "track": "Sweep for the track",
+                 "shading": "Model validity over the plane"}
         wanted = self.wanted()
         self.status = "\n\n".join(job_line(job, names[n], finished(job, names[n]))
                                   for n, job in self.jobs.items() if wanted[n] or job.result is not None)
         problems = [p for n, p in self._problems.items() if wanted[n] or n == "diagram"]
         errors = [job.error for job in self.jobs.values() if job.error]
         self.message = next(iter(problems), "") or next(iter(errors), "")
-        stale = [self._stale(job, requests[n], what) for (n, job), what in
-                 zip(self.jobs.items(), ("multipliers and special points", "bifurcation set", "sweep data"))]
-        self.stale = " ".join(s for s in stale if s)
+        stale = {n: self._stale(job, requests[n], what) for (n, job), what in
+                 zip(self.jobs.items(), ("multipliers and special points", "bifurcation set", "sweep data",
+                                         "validity shading"))}
+        if stale["set"]:  # the shading has the set's fields: one sentence says it for both
+            stale["shading"] = ""
+        self.stale = " ".join(s for s in stale.values() if s)
         self.busy = any(job.busy for job in self.jobs.values())

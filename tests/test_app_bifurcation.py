@@ -184,7 +184,7 @@ def test_cancel_and_stale_results():
     s = make_session(executor)
     s.show_view("Bifurcation")
     requests = {type(args[1].__self__).__name__ for _, fn, args, _ in executor.queue if fn.__name__ == "_run"}
-    assert requests == {"DiagramRequest", "SetRequest", "SweepRequest"}
+    assert requests == {"DiagramRequest", "SetRequest", "ShadingRequest", "SweepRequest"}
     assert s.stability.busy
     s.stability.cancel()
     assert not s.stability.busy and "cancelled (stopped by you)" in s.stability.status
@@ -224,3 +224,22 @@ def test_a_crashing_analysis_is_reported_and_the_others_go_on(session, monkeypat
     assert session.stability.set.status == "done" and session.stability.track.status == "done"
     session.stability.compute(["diagram"])
     assert session.stability.message == "" and session.stability.diagram.status == "done"
+
+
+def test_the_set_is_drawn_before_its_validity_shading_is_computed():
+    executor = ManualExecutor()
+    s = make_session(executor)
+    s.show_view("Bifurcation")
+
+    def run(kind: str) -> None:
+        index = next(i for i, (_, fn, args, _) in enumerate(executor.queue)
+                     if fn.__name__ == "_run" and type(args[1].__self__).__name__ == kind)
+        executor.run(index)
+
+    run("SetRequest")
+    assert len(s.stability.boundary_source.data["nu"]) > 0 and "Bifurcation set" in s.stability.summary
+    assert len(s.stability.validity_source.data["cls"]) == 0 and "Model validity" not in s.stability.summary
+    assert "Model validity over the plane: " in s.stability.status and s.stability.busy
+    run("ShadingRequest")
+    assert len(s.stability.validity_source.data["cls"]) > 0 and "Model validity" in s.stability.summary
+    s.close()

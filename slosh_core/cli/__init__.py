@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..blas import limit_blas_threads
 from . import model, reproduce, stability, sweep
 from .common import Parser, run
 
@@ -31,4 +32,5 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Run the CLI; return the exit status (2 for bad input, 3 when a computation stops, 4 for a failed worker)."""
+    limit_blas_threads()
     return run(build_parser().parse_args(argv))
