@@ -18,6 +18,7 @@ the same time.
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import time
 from collections import OrderedDict
@@ -28,16 +29,23 @@ from concurrent.futures import TimeoutError as FutureTimeout
 import param
 
 from slosh_core import Cancelled, CancelToken
+from slosh_core.blas import limit_blas_threads
 from slosh_core.jobs import WorkerError
 from slosh_core.periodic import ConvergenceError
 from slosh_core.progress import Progress
 
-from .runner import Dispatch, LatestWins, describe_failure, loop_dispatcher, named_pool
+from .fair import FairPool, SessionShare
+from .runner import Dispatch, LatestWins, describe_failure, loop_dispatcher
 
 log = logging.getLogger(__name__)
 
-ANALYSIS_WORKERS = 2
-"""Threads of the analysis pool: one long job does not hold up another session's cached sweep."""
+ANALYSIS_WORKERS = 3
+"""Threads of the analysis pool (``$SLOSH_ANALYSIS_WORKERS``): one more than a session may use, so that another
+session's job always finds a free worker; they run at low priority (:mod:`app.fair`), so three threads on two
+cores do not slow the Simulation tab."""
+
+JOBS_PER_SESSION = 2
+"""Analyses one session runs at once (``$SLOSH_JOBS_PER_SESSION``); its further jobs wait their turn."""
 
 PROGRESS_HZ = 10.0
 """Most progress updates a job sends to its page per second."""
@@ -49,9 +57,36 @@ Work = Callable[[Progress, CancelToken], object]
 meter (``init``/``step``/``close``, steps as often as it likes), ``cancel`` the request's token."""
 
 
+_analysis_pool: FairPool | None = None
+_analysis_lock = threading.Lock()
+
+
+def _setting(name: str, default: int) -> int:
+    """Return the positive integer ``$name`` (``default`` if unset); a bad value is refused at start-up."""
+    raw = os.environ.get(name, "").strip()
+    if not raw:
+        return default
+    if not raw.isdigit() or int(raw) < 1:
+        raise ValueError(f"{name} = {raw!r} is not allowed: give a positive integer")
+    return int(raw)
+
+
+def analysis_pool() -> FairPool:
+    """Return the process-wide fair pool for long analyses (created on first use, sized by the server's
+    settings :data:`ANALYSIS_WORKERS` and :data:`JOBS_PER_SESSION`)."""
+    global _analysis_pool
+    with _analysis_lock:
+        if _analysis_pool is None:
+            limit_blas_threads()  # see app.runner.named_pool
+            workers = _setting("SLOSH_ANALYSIS_WORKERS", ANALYSIS_WORKERS)
+            per_session = min(workers, _setting("SLOSH_JOBS_PER_SESSION", min(JOBS_PER_SESSION, workers)))
+            _analysis_pool = FairPool(workers, per_session, name="slosh-analysis")
+        return _analysis_pool
+
+
 def analysis_executor() -> Executor:
-    """Return the process-wide pool for long analyses (created on first use)."""
-    return named_pool("slosh-analysis", ANALYSIS_WORKERS)
+    """Return a new session's share of the analysis pool (each call is a new owner: call it once per session)."""
+    return analysis_pool().share()
 
 
 def is_cancellation(exc: BaseException) -> bool:
@@ -148,7 +183,10 @@ class BackgroundJob(LatestWins):
         generation = self._next_generation()
         token = self._token = CancelToken()
         self.param.update(status="queued", progress=0.0, detail="waiting for a free worker", running_key=key)
-        return self._launch(generation, key, self._run, generation, work, token)
+        handled = self._launch(generation, key, self._run, generation, work, token)
+        if isinstance(self._executor, SessionShare) and self._pending is not None:
+            self._executor.watch(self._pending, lambda place: self._send(generation, lambda: self._show_place(place)))
+        return handled
 
     def cancel(self, detail: str = "Cancelled.") -> None:
         """Stop the running request (it stops at its next check) and say so; the shown result stays."""
@@ -178,6 +216,11 @@ class BackgroundJob(LatestWins):
         start = time.perf_counter()
         value = work(meter, token)
         return value, time.perf_counter() - start
+
+    def _show_place(self, place: int) -> None:
+        if self.status == "queued":
+            ahead = f"{place - 1} job{'s' if place > 2 else ''} ahead" if place > 1 else "next in line"
+            self.detail = f"waiting for a free worker ({ahead}; the server is busy)"
 
     def _mark_running(self) -> None:
         if self.status == "queued":  # not after the outcome: a document hold can deliver callbacks out of order

@@ -106,7 +106,7 @@ def _amplitude(value: float) -> str:
 def job_line(job: BackgroundJob, what: str, finished: Callable[[], str]) -> str:
     """Return one line on where ``job`` stands (``what`` names its work; ``finished()`` describes a result)."""
     if job.status == "queued":
-        return f"{what}: waiting for a free worker…"
+        return f"{what}: {job.detail or 'waiting for a free worker'}…"
     if job.status == "running":
         detail = f" — {job.detail}" if job.detail else ""
         return f"{what}: {job.progress:.0f} %{detail}"

@@ -1,0 +1,83 @@
+"""First Bifurcation view on a warm server: seconds from the click on the tab to the drawn results, in headless
+Chromium.
+
+    python benchmarks/bench_first_bifurcation.py            # presets A and B, 1400 × 900 (about a minute)
+
+"Warm" means what a classroom server is after its first visitor: ``panel serve app`` on 127.0.0.1 has served one
+page (the Simulation tab), so the kernels are loaded; the results cache (a fresh folder) and the server's shared
+stability results hold nothing, so every analysis of the tab is computed. For each preset a new page opens on the
+Simulation tab with that preset in its URL, then the Bifurcation tab is clicked, and the time is taken until its
+status says each analysis is done: the periodic response and special points, the bifurcation set, the track
+sweep, and the validity shading of the plane (computed last). Target (issue 14): the view in ≤ 3 s.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from tests.servers import serve  # noqa: E402
+
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+DONE = {"special points": "Periodic response, multipliers, special points: computed",
+        "set": "Bifurcation set: computed", "track sweep": "Sweep for the track: computed",
+        "shading": "Model validity over the plane: computed"}
+
+
+def open_page(browser, url: str):
+    """Return a new 1400 × 900 page on ``url`` once BokehJS reports the document idle."""
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    with page.expect_console_message(lambda m: "document idle" in m.text, timeout=120_000):
+        page.goto(url)
+    return page
+
+
+def first_view(browser, url: str) -> dict[str, float]:
+    """Return the seconds from the click on the Bifurcation tab until each analysis says it is done."""
+    page = open_page(browser, url)
+    start = time.perf_counter()
+    page.locator(".bk-tab", has_text="Bifurcation").click()
+    times = {}
+    for name, text in DONE.items():
+        page.get_by_text(text).first.wait_for(timeout=120_000)  # the page's text is in shadow roots
+        times[name] = time.perf_counter() - start
+    status = [page.get_by_text(text).first.inner_text() for text in DONE.values()]
+    page.close()
+    print("  the status: " + " | ".join(status))
+    return times
+
+
+def main() -> None:
+    from playwright.sync_api import sync_playwright
+
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["SLOSH_CACHE_DIR"] = str(Path(tmp) / "results")
+        server = serve("app", log_path=Path(tmp) / "server.log")
+        try:
+            with sync_playwright() as p:
+                browser = p.chromium.launch(executable_path=os.environ.get("SLOSH_CHROMIUM", "/usr/bin/chromium"),
+                                            args=CHROMIUM_ARGS)
+                warm = open_page(browser, server.url("/app"))
+                warm.wait_for_timeout(5000)  # the worker pool's warm-up loads the kernels
+                warm.close()
+                for preset in ("A", "B"):
+                    print(f"preset {preset}:")
+                    times = first_view(browser, server.url("/app") + f"?preset={preset}")
+                    print("  " + ", ".join(f"{name} {seconds:.2f} s" for name, seconds in times.items()))
+                    drawn = max(times["special points"], times["set"])
+                    print(f"  first view (special points and set drawn): {drawn:.2f} s  (target ≤ 3 s: "
+                          f"{'met' if drawn <= 3 else 'not met'}); everything {max(times.values()):.2f} s")
+                browser.close()
+        finally:
+            server.stop()
+
+
+if __name__ == "__main__":
+    main()
