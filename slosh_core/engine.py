@@ -8,6 +8,8 @@ split across threads (the kernels release the GIL).
 
 from __future__ import annotations
 
+import os
+import threading
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -110,13 +112,36 @@ def integrate_lanes(
         run(y, t, c, dt, n_steps, amplitude_bound, rec, out, tail_start, amp, rad, status, t_stop)
     else:
         # contiguous slices are views: each thread writes its own lanes in place
+        caller = _priority()
+
         def work(ix):
+            _lower_to(caller)
             s = slice(ix[0], ix[-1] + 1)
             run(y[s], t[s], c[s], dt, n_steps, amplitude_bound, rec, out[s], tail_start, amp[s], rad[s], status[s],
                 t_stop[s])
 
         list(LANE_THREADS.map(work, [ix for ix in chunks if len(ix)]))
     return LaneResult(y, t, out if rec > 0 else None, amp, rad, status, t_stop)
+
+
+def _priority() -> int | None:
+    """The calling thread's nice value (Linux: each thread has its own), None where there is none."""
+    try:
+        return os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    except (AttributeError, OSError):
+        return None
+
+
+def _lower_to(nice: int | None) -> None:
+    """Lower the calling lane thread's priority to ``nice`` if it runs higher: a lane never runs at a higher
+    priority than the thread that asked for it (a server runs its background analyses at low priority, and the
+    shared lane threads must not undo that). Priorities are only lowered, which needs no privilege."""
+    own = _priority()
+    if nice is not None and own is not None and own < nice:
+        try:
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), nice)
+        except OSError:
+            pass
 
 
 def frequency_slots(params: SystemParams) -> tuple[int, int]:

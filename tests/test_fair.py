@@ -150,3 +150,33 @@ def test_a_queued_job_says_how_many_wait_ahead_of_it(pool):
         gate.release(name)
     wait_until(lambda: other.status == "done")
     assert other.result == "done" and queued.result(5) == "hog2" and all(f.result(5) for f in running)
+
+
+LANES_PROBE = """
+import os, threading
+import numpy as np
+from app.fair import FairPool
+from slosh_core import preset
+from slosh_core.engine import LANE_THREADS, coefficient_matrix, integrate_lanes
+p = preset("A")
+y = np.zeros((4, 12))
+nice = lambda: os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+integrate_lanes(p, y, 0.0, 2, 0.1, coefficients=coefficient_matrix([p] * 4))  # lane threads made at normal priority
+before = sorted(set(LANE_THREADS.map(lambda _: nice(), range(8))))
+pool = FairPool(workers=1, per_session=1, nice=3)
+pool.share().submit(integrate_lanes, p, y, 0.0, 2, 0.1, coefficients=coefficient_matrix([p] * 4)).result(30)
+print(repr((before, sorted(set(LANE_THREADS.map(lambda _: nice(), range(8)))), os.getpriority(os.PRIO_PROCESS, 0))))
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "getpriority"), reason="no per-thread priorities on this platform")
+def test_batched_lanes_never_run_above_the_priority_of_their_caller():
+    """The shared lane threads of slosh_core.engine take the caller's lower priority, so a low-priority analysis
+    does not compute at normal priority in them (in a fresh process: priorities are only ever lowered)."""
+    import ast
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", LANES_PROBE], capture_output=True, text=True, check=True, timeout=120)
+    before, after, base = ast.literal_eval(out.stdout.strip().splitlines()[-1])
+    assert before == [base] and after == [min(19, base + 3)]
