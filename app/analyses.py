@@ -43,7 +43,7 @@ from slosh_core.linear import LinearFrequencies
 from slosh_core.paper import FIG11_NU, FIG11_SETTINGS, LARGE_DAMPER, SMALL_DAMPER
 from slosh_core.progress import Progress, as_progress
 
-from .jobs import SharedResults
+from .jobs import LoopProgress, SharedResults
 
 COMPARISONS = {"none": "This system only", "baffle": "Baffle on / off",
                "damper": f"ζ_x {SMALL_DAMPER:g} / {LARGE_DAMPER:g}", "fig11": "Fig. 11: all four"}
@@ -203,10 +203,15 @@ class SweepRequest:
         return frequency_grid(self.nu_from, self.nu_to, self.nu_step)
 
     def run(self, progress: Progress | None = None, cancel: CancelToken | None = None) -> SweepOutcome:
-        """Return the :class:`SweepOutcome` (raises ``ValueError``, :class:`~slosh_core.Cancelled`, ``WorkerError``)."""
+        """Return the :class:`SweepOutcome` (raises ``ValueError``, :class:`~slosh_core.Cancelled`, ``WorkerError``).
+
+        Given a job's :class:`~app.jobs.LoopProgress`, the curves so far go to its page while the sweep runs
+        (its ``preview``: frequencies not reached yet are NaN)."""
         meter = CacheLook(as_progress(progress))
+        show = progress.preview if isinstance(progress, LoopProgress) else None
+        partial = None if show is None else lambda results: show(SweepOutcome(self, tuple(results), 0.0))
         results = sweep_many([c.params for c in self.cases], self.grid, SweepSettings(t_per=self.t_per, dt=self.dt),
-                             progress=meter, cancel=cancel, scheduler=self.scheduler)
+                             progress=meter, cancel=cancel, scheduler=self.scheduler, partial=partial)
         return SweepOutcome(self, tuple(results), meter.cached)
 
 

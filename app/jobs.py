@@ -50,6 +50,9 @@ JOBS_PER_SESSION = 2
 PROGRESS_HZ = 10.0
 """Most progress updates a job sends to its page per second."""
 
+PREVIEW_HZ = 2.0
+"""Most partial results a job sends to its page per second (each redraws the curves)."""
+
 STATUSES = ("idle", "queued", "running", "done", "cancelled", "failed")
 
 Work = Callable[[Progress, CancelToken], object]
@@ -114,13 +117,26 @@ class LoopProgress:
     Panel progress widget bound to them. One meter per run: a new run gets a new one.
     """
 
-    def __init__(self, send: Callable[[Callable[[], None]], None], show: Callable[[int, int, str], None]):
+    def __init__(self, send: Callable[[Callable[[], None]], None], show: Callable[[int, int, str], None],
+                 show_preview: Callable[[object], None] | None = None):
         self._send = send
         self._show = show
+        self._show_preview = show_preview
         self._lock = threading.Lock()
         self._latest: tuple[int, int, str] | None = None
         self._due = False
         self._last = 0.0
+        self._preview_last = 0.0
+
+    def preview(self, value) -> None:
+        """Hand a partial result of the work to the page (at most :data:`PREVIEW_HZ` times a second; the newest
+        wins, and the finished result replaces it)."""
+        now = time.perf_counter()
+        with self._lock:
+            if self._show_preview is None or now - self._preview_last < 1.0 / PREVIEW_HZ:
+                return
+            self._preview_last = now
+        self._send(lambda: self._show_preview(value))
 
     def init(self, total: int, message: str = "") -> None:
         self.step(0, total, message)
@@ -161,6 +177,7 @@ class BackgroundJob(LatestWins):
     progress = param.Number(0.0, bounds=(0.0, 100.0), doc="Percent done of the running request.")
     detail = param.String("", doc="The computation's latest progress message, or why it stopped.")
     result = param.Parameter(None, doc="Value of the newest finished request (None after a failure).")
+    preview = param.Parameter(None, doc="A partial result of the running request (None when there is none).")
     key = param.Parameter(None, doc="The request ``result`` belongs to.")
     running_key = param.Parameter(None, doc="The request queued or running, None when idle.")
     error = param.String("", doc="Readable message of the newest request's failure, '' otherwise.")
@@ -182,7 +199,7 @@ class BackgroundJob(LatestWins):
         """
         generation = self._next_generation()
         token = self._token = CancelToken()
-        self.param.update(status="queued", progress=0.0, detail="waiting for a free worker", running_key=key)
+        self.param.update(status="queued", preview=None, progress=0.0, detail="waiting for a free worker", running_key=key)
         handled = self._launch(generation, key, self._run, generation, work, token)
         if isinstance(self._executor, SessionShare) and self._pending is not None:
             self._executor.watch(self._pending, lambda place: self._send(generation, lambda: self._show_place(place)))
@@ -193,12 +210,12 @@ class BackgroundJob(LatestWins):
         if not self.busy:
             return
         self._supersede()
-        self.param.update(status="cancelled", detail=detail, running_key=None)
+        self.param.update(status="cancelled", preview=None, detail=detail, running_key=None)
 
     def fail(self, message: str, key: Hashable = None) -> None:
         """Drop the running request and show ``message`` instead of a result (e.g. invalid input)."""
         self._supersede()
-        self.param.update(status="failed", error=message, detail="", result=None, key=key, running_key=None,
+        self.param.update(status="failed", preview=None, error=message, detail="", result=None, key=key, running_key=None,
                           elapsed=None, progress=0.0)
 
     # worker side --------------------------------------------------------------------------------------
@@ -212,7 +229,8 @@ class BackgroundJob(LatestWins):
         if not self._current(generation):
             raise Cancelled("superseded before it started")
         self._send(generation, self._mark_running)
-        meter = LoopProgress(lambda callback: self._send(generation, callback), self._show_progress)
+        meter = LoopProgress(lambda callback: self._send(generation, callback), self._show_progress,
+                             self._show_preview)
         start = time.perf_counter()
         value = work(meter, token)
         return value, time.perf_counter() - start
@@ -221,6 +239,10 @@ class BackgroundJob(LatestWins):
         if self.status == "queued":
             ahead = f"{place - 1} job{'s' if place > 2 else ''} ahead" if place > 1 else "next in line"
             self.detail = f"waiting for a free worker ({ahead}; the server is busy)"
+
+    def _show_preview(self, value) -> None:
+        if self.busy:
+            self.preview = value
 
     def _mark_running(self) -> None:
         if self.status == "queued":  # not after the outcome: a document hold can deliver callbacks out of order
@@ -242,14 +264,14 @@ class BackgroundJob(LatestWins):
 
     # event-loop side ----------------------------------------------------------------------------------
     def _succeeded(self, key, value, elapsed: float) -> None:
-        self.param.update(status="done", progress=100.0, detail="", result=value, key=key, error="",
+        self.param.update(status="done", preview=None, progress=100.0, detail="", result=value, key=key, error="",
                           elapsed=elapsed, running_key=None)
 
     def _failed(self, key, exc: BaseException) -> None:
         if is_cancellation(exc):
-            self.param.update(status="cancelled", detail=str(exc), running_key=None)
+            self.param.update(status="cancelled", preview=None, detail=str(exc), running_key=None)
         else:
-            self.param.update(status="failed", error=failure_message(exc), detail="", result=None, key=key,
+            self.param.update(status="failed", preview=None, error=failure_message(exc), detail="", result=None, key=key,
                               elapsed=None, running_key=None, progress=0.0)
 
 

@@ -231,6 +231,7 @@ class ResponseStudy(_Study):
         state.param.watch(self._update_readout, "nu_x")
         self.param.watch(self._update_readout, "shown")
         self.job.param.watch(self._show, "result")
+        self.job.param.watch(lambda _event: self._render(self.series), "preview")  # the curves so far
         self.job.param.watch(self._describe, ["status", "progress", "detail", "error", "key", "running_key"])
         self._describe()
 
@@ -285,7 +286,7 @@ class ResponseStudy(_Study):
         self._update_readout()
 
     def _render(self, series: Series) -> None:
-        outcome: SweepOutcome | None = self.job.result
+        outcome: SweepOutcome | None = self.job.preview if self.job.preview is not None else self.job.result
         if outcome is None:
             self.lines_source.data = empty_line_columns(series)
             self.points_source.data = empty_sweep_point_columns(series)

@@ -133,6 +133,20 @@ def test_progress_is_reported_while_it_runs(session, monkeypatch):
     assert any("Sweeps: " in text and "%" in text for v, text in seen if 0 < v < 100)
 
 
+def test_the_curves_fill_in_while_the_sweep_runs(session, monkeypatch):
+    monkeypatch.setattr(app_jobs, "PREVIEW_HZ", 1e6)  # let every partial result through
+    session.analysis.param.update(nu_from=0.5, nu_to=1.3, t_per=2500.0)  # several rounds of frequencies
+    drawn = []
+    session.response.lines_source.on_change("data", lambda attr, old, new: drawn.append(
+        (session.response.job.busy, int(np.isfinite(np.concatenate(session.response.lines_source.data["X_up"])).sum()))))
+    session.show_view("Response")
+    during = [n for busy, n in drawn if busy]
+    assert len(during) >= 2 and during == sorted(during) and 0 < during[0] < during[-1]
+    busy, final = drawn[-1]
+    assert not busy and final == len(session.response.job.result.request.grid) >= during[-1] and during[0] < final
+    assert session.response.job.preview is None
+
+
 def test_second_request_hits_the_cache(monkeypatch, tmp_path):
     calls = []
     advance = core_sweep.advance_lanes

@@ -113,6 +113,24 @@ def test_batched_lanes_equal_separate_sweeps():
                 np.testing.assert_array_equal(res[d].amplitude[name], alone[d].amplitude[name])
 
 
+def test_partial_results_grow_round_by_round_and_end_equal_to_the_result():
+    a, b = preset("A", E_ex=0.004), preset("B", baffle=True)
+    settings, grid = SweepSettings(t_per=30.0, dt=0.1), [0.7, 0.75, 0.8, 0.85, 0.9]
+    seen = []
+    both = sweep_many([a, b], grid, settings, cache=False, chunk=1, partial=seen.append)
+    counts = [[int(np.isfinite(r[d].amplitude["X"]).sum()) for r in results for d in ("up", "down")] for results in seen]
+    assert counts == [[k] * 4 for k in range(1, 6)]  # one frequency per round, every lane
+    first = seen[0][0]["up"]
+    assert list(first.status) == [0, -1, -1, -1, -1] and first.messages[1] == "not computed yet"
+    for part, final in zip(seen[-1], both):
+        for d in ("up", "down"):
+            np.testing.assert_array_equal(part[d].amplitude["q2"], final[d].amplitude["q2"])
+            np.testing.assert_array_equal(part[d].status, final[d].status)
+    assert not np.shares_memory(seen[-1][0]["up"].amplitude["X"], both[0]["up"].amplitude["X"])
+    with pytest.raises(ValueError, match="partial"):
+        sweep_many([a], grid, settings, cache=False, partial="print")
+
+
 def test_six_and_seven_dof_lanes_run_in_one_call_and_agree_where_the_motion_is_planar():
     six, seven = preset("A"), preset("A", y_free=True)
     r6, r7 = sweep_many([six, seven], [0.70, 0.80], SweepSettings(direction="up", t_per=300.0, dt=0.1), cache=False)

@@ -10,7 +10,7 @@ model and kernel versions, never on module paths.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -21,6 +21,9 @@ from ..kernels import KERNEL_VERSION, STATUS
 from ..params import SystemParams
 from .algorithm import SKIPPED, LaneChunk, SweepSettings
 from .results import SweepResult
+
+NOT_YET = -1
+"""Status of a frequency a running sweep has not reached yet (only in partial results)."""
 
 
 def lane_key(params: SystemParams, grid: np.ndarray, direction: str, s: SweepSettings) -> str:
@@ -71,7 +74,7 @@ class Lane:
         self.k = 0
         self.amp = np.full((m, n + 1), np.nan)
         self.rad = np.full((m, n), np.nan)
-        self.status = np.full(m, -1, dtype=np.int64)
+        self.status = np.full(m, NOT_YET, dtype=np.int64)
         self.t_stop = np.full(m, np.nan)
 
     @property
@@ -136,6 +139,8 @@ class Lane:
         """Return why row ``k`` (status != 0) is NaN."""
         code = int(self.status[k])
         nu = self.grid[k]
+        if code == NOT_YET:
+            return "not computed yet"
         if code == SKIPPED:
             stop = int(np.flatnonzero((self.status > 0) & (self.status != SKIPPED))[0])
             return f"not computed: the sweep stopped at nu_x = {self.grid[stop]:.6g}"
@@ -147,8 +152,13 @@ class Lane:
         tail = "; the sweep ends here" if s.on_stop == "end" else "; the sweep restarts from rest at the next frequency"
         return f"stopped at nu_x = {nu:.6g}: {reason} at t = {self.t_stop[k]:.6g}{tail}"
 
-    def result(self, s: SweepSettings) -> SweepResult:
-        """Return the :class:`SweepResult` of the complete lane (the planar criterion applied)."""
+    def result(self, s: SweepSettings, copy: bool = False) -> SweepResult:
+        """Return the :class:`SweepResult` of the lane (the planar criterion applied): of a lane not yet
+        complete, its rows not computed yet are NaN with status -1 (:data:`NOT_YET`). ``copy``: arrays of
+        their own instead of views of the lane's, which a running sweep goes on writing."""
+        if copy:
+            return replace(self, amp=self.amp.copy(), rad=self.rad.copy(), status=self.status.copy(),
+                           y=self.y.copy()).result(s)
         names = self.dof_names
         ok = self.status == 0
         amplitude = {name: read_only(self.amp[:, i]) for i, name in enumerate(names)}

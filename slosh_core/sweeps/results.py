@@ -39,7 +39,8 @@ class SweepResult:
     wall wave height at (a, 0)), units of d; ``radii``: coordinate name → tail mean polar radius
     ``sqrt(q² + (q̇/ν_x)²)``, units of d (those of :attr:`track` are the paper's Fig. 9); ``planar`` the
     planar criterion of :mod:`~slosh_core.sweeps.algorithm` (False on stopped rows); ``status`` 0 ok, 1–3
-    the engine's stop codes (:data:`~slosh_core.kernels.STATUS`), 4 not computed after a stop; ``messages``
+    the engine's stop codes (:data:`~slosh_core.kernels.STATUS`), 4 not computed after a stop, -1 not computed yet
+    (in the partial results a running sweep reports, see :func:`~slosh_core.sweeps.runner.sweep_many`); ``messages``
     '' or why a row is NaN; ``final_state`` / ``t_final`` the state and time after the last computed
     frequency.
     """

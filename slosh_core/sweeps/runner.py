@@ -15,7 +15,7 @@ import logging
 import math
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import TimeoutError as FutureTimeout
 
 import numpy as np
@@ -62,9 +62,10 @@ class _Counter:
 class _Runner:
     """Advance owned lanes round by round on an executor, storing each finished piece."""
 
-    def __init__(self, s: SweepSettings, store: Cache | None, executor, meter, cancel, chunk, timeout, counter):
+    def __init__(self, s: SweepSettings, store: Cache | None, executor, meter, cancel, chunk, timeout, counter,
+                 on_round: Callable[[], None] | None = None):
         self.s, self.store, self.executor, self.meter, self.cancel = s, store, executor, meter, cancel
-        self.chunk, self.timeout, self.counter = chunk, timeout, counter
+        self.chunk, self.timeout, self.counter, self.on_round = chunk, timeout, counter, on_round
         self.workers = executor.workers  # a Dask executor asks its scheduler: once per job
         self._warned = False
         self._rows: dict[SystemParams, np.ndarray] = {}
@@ -132,6 +133,8 @@ class _Runner:
                 lead = active[0]
                 self.meter.step(self.counter.done, self.counter.total,
                                 f"nu_x = {lead.grid[min(lead.k, len(lead.grid)) - 1]:.4g} ({len(active)} lanes)")
+                if self.on_round is not None:
+                    self.on_round()
         except BaseException as exc:
             if self.store is not None:
                 for lane, future in pending.values():
@@ -197,6 +200,7 @@ def sweep_many(
     scheduler: str | None = None,
     chunk: int | None = None,
     timeout: float | None = None,
+    partial: Callable[[list[SweepResults]], None] | None = None,
 ) -> list[SweepResults]:
     """Return one :class:`~slosh_core.sweeps.results.SweepResults` per parameter set: independent sweeps run
     as batched lanes.
@@ -211,7 +215,9 @@ def sweep_many(
     process, lanes over 2 threads), ``'processes'`` (local pool) or an executor object;
     ``scheduler='tcp://HOST:PORT'``: a Dask cluster. ``chunk``: frequencies per round (None: about
     :data:`ROUND_SECONDS` of work); ``timeout``: seconds to wait for one round before
-    :class:`~slosh_core.jobs.WorkerError`.
+    :class:`~slosh_core.jobs.WorkerError`. ``partial``: called after every round computed here with the
+    results so far (the same list as the return value; frequencies not reached yet are NaN with status -1;
+    arrays of their own), from the computing thread.
     """
     params_list = list(params_list)
     if not params_list or not all(isinstance(p, SystemParams) for p in params_list):
@@ -219,6 +225,8 @@ def sweep_many(
     s = SweepSettings() if settings is None else settings
     if not isinstance(s, SweepSettings):
         raise ValueError(f"settings = {settings!r} is not allowed: give a SweepSettings (or None for the defaults)")
+    if partial is not None and not callable(partial):
+        raise ValueError(f"partial = {partial!r} is not allowed: give a callable or None")
     if chunk is not None and not (isinstance(chunk, int) and chunk >= 1):
         raise ValueError(f"chunk = {chunk!r} is not allowed: it must be a positive integer or None")
     grid = check_grid(nu_grid)
@@ -228,12 +236,18 @@ def sweep_many(
     meter = as_progress(progress)
     meter.init(counter.total, f"{len(lanes)} sweep lane(s) x {len(grid)} frequencies")
     try:
-        finished = _run_lanes(lanes, s, store, executor, scheduler, meter, cancel, chunk, timeout, counter)
+        report = None if partial is None else lambda: partial(_results(params_list, lanes, s, copy=True))
+        _run_lanes(lanes, s, store, executor, scheduler, meter, cancel, chunk, timeout, counter, report)
     finally:
         meter.close()
+    return _results(params_list, lanes, s)
+
+
+def _results(params_list: list[SystemParams], lanes: list[Lane], s: SweepSettings, copy: bool = False):
+    """Return one :class:`SweepResults` per parameter set from its lanes (in :func:`_make_lanes`'s order)."""
     per = len(s.directions)
-    return [SweepResults(p, {lane.direction: finished[lane.index].result(s)
-                             for lane in lanes[i * per:(i + 1) * per]}) for i, p in enumerate(params_list)]
+    return [SweepResults(p, {lane.direction: lane.result(s, copy) for lane in lanes[i * per:(i + 1) * per]})
+            for i, p in enumerate(params_list)]
 
 
 def sweep(params: SystemParams, nu_grid, settings: SweepSettings | None = None, **options) -> SweepResults:
@@ -245,7 +259,8 @@ def sweep(params: SystemParams, nu_grid, settings: SweepSettings | None = None, 
     return sweep_many([params], nu_grid, settings, **options)[0]
 
 
-def _run_lanes(lanes, s, store, executor, scheduler, meter, cancel, chunk, timeout, counter) -> dict[int, Lane]:
+def _run_lanes(lanes, s, store, executor, scheduler, meter, cancel, chunk, timeout, counter,
+               on_round=None) -> dict[int, Lane]:
     """Return ``index: lane`` of every lane complete: loaded from ``store``, computed here, or waited for
     (another thread or process computing it)."""
     finished: dict[int, Lane] = {}
@@ -284,7 +299,7 @@ def _run_lanes(lanes, s, store, executor, scheduler, meter, cancel, chunk, timeo
             if owned:
                 if runner is None:
                     runner = _Runner(s, store, get_executor(executor, scheduler), meter, cancel, chunk, timeout,
-                                     counter)
+                                     counter, on_round)
                 for i in runner.run(owned):
                     finished[i] = todo.pop(i)
         except BaseException as exc:
