@@ -9,6 +9,7 @@ are the first validation; :class:`~slosh_core.SystemParams` validates the combin
 from __future__ import annotations
 
 import math
+from decimal import Decimal
 
 import param
 
@@ -133,8 +134,44 @@ class NameSelector(param.Selector):
         return value if value is None else str(value)
 
 
+def step_decimals(step: float) -> int:
+    """Return the number of decimals of ``step`` as written (0.0025: 4, 0.05: 2, 1.0: 0)."""
+    return max(0, -Decimal(repr(step)).normalize().as_tuple().exponent)
+
+
+class Stepped(param.Number):
+    """A number kept to the decimals of its ``step`` (a slider's): a browser slider sends 0.8 + 2 × 0.0025 back as
+    0.8050000000000002, and that noise would otherwise reach the model, the summaries and the page's URL."""
+
+    def __set__(self, obj, val):
+        if isinstance(val, float) and self.step:
+            val = round(val, step_decimals(self.step))
+        super().__set__(obj, val)
+
+
 def _ratio(default, label, doc, bounds=(0.0, 1.0), **kw):
     return param.Number(default, bounds=bounds, label=label, doc=doc, **kw)
+
+
+DEFAULT_BAFFLE = (PRESETS["B"].baffle_w / (PRESETS["B"].d / 2), PRESETS["B"].baffle_D / (PRESETS["B"].d / 2))
+"""The paper's ring (system B's w = 1.35 cm, D = 1.50 cm) as fractions w/a and D/a of the tank radius."""
+
+
+def default_baffle(d: float, h: float, step: float = 0.05) -> dict[str, float]:
+    """Return ``baffle_w``, ``baffle_D`` (cm) of the paper's ring scaled to a tank of diameter ``d`` and depth ``h``
+    (cm), rounded to ``step`` but at least one step wide (and at most ``h`` deep): what ticking the baffle on a
+    system without one (w = 0, as systems A) installs."""
+    a = d / 2
+    digits = step_decimals(step)
+    w = max(step, round(round(DEFAULT_BAFFLE[0] * a / step) * step, digits))
+    depth = min(h, max(step, round(round(DEFAULT_BAFFLE[1] * a / step) * step, digits)))
+    return {"baffle_w": min(w, largest_below(a, step)), "baffle_D": depth}
+
+
+def largest_below(limit: float, step: float) -> float:
+    """Return the largest multiple of ``step`` strictly below ``limit`` (the widest baffle the model admits,
+    ``w < a``, on a slider of that step)."""
+    return round((math.ceil(round(limit / step, 9)) - 1) * step, step_decimals(step))
 
 
 def _shared_role(name: str) -> str:
@@ -176,14 +213,15 @@ class AppState(ModalInputs):
                             doc="The paper's system A (h = 3.0 cm as printed), A with h/a = 2, system B, or custom.")
 
     # excitation and the main knobs
-    nu_x = param.Number(0.9, bounds=(0.2, 2.0), label="ν_x", doc="Excitation frequency over sqrt(k/M).")
-    E_ex = param.Number(0.010, bounds=(0.0, 0.05), label="E_ex", doc="Excitation amplitude F_ex/(k d).")
+    nu_x = Stepped(0.9, bounds=(0.2, 2.0), step=0.0025, label="ν_x", doc="Excitation frequency over sqrt(k/M).")
+    E_ex = Stepped(0.010, bounds=(0.0, 0.05), step=0.0005, label="E_ex", doc="Excitation amplitude F_ex/(k d).")
     baffle = param.Boolean(False, label="Ring baffle", doc="Install the Miles ring baffle (damps every sloshing mode).")
-    baffle_w = param.Number(_A["baffle_w"], bounds=(0.0, 50.0), label="Baffle width w (cm)",
+    baffle_w = Stepped(_A["baffle_w"], bounds=(0.0, 50.0), step=0.05, label="Baffle width w (cm)",
                             doc="Ring width; must be below the tank radius a = d/2.")
-    baffle_D = param.Number(_A["baffle_D"], bounds=(0.0, 100.0), label="Baffle depth D (cm)",
+    baffle_D = Stepped(_A["baffle_D"], bounds=(0.0, 100.0), step=0.05, label="Baffle depth D (cm)",
                             doc="Ring depth below the mean free surface; at most the liquid depth h.")
-    zeta_x = _ratio(_A["zeta_x"], "ζ_x", "Damping ratio of the spring–damper structure.")
+    zeta_x = Stepped(_A["zeta_x"], bounds=(0.0, 1.0), step=0.002, label="ζ_x",
+                     doc="Damping ratio of the spring–damper structure.")
 
     # advanced: tank, liquid, model
     mu = param.Number(_A["mu"], bounds=(0.001, 10.0), label="μ", doc="Liquid mass over the dry mass, m_L/M.")
@@ -252,6 +290,13 @@ class AppState(ModalInputs):
     def _apply_preset(self) -> None:
         if self.preset != CUSTOM:
             self.param.update(**preset_values(self.preset))
+
+    @param.depends("baffle", watch=True)
+    def _install_default_baffle(self) -> None:
+        """Ticking the baffle on a system without one (w = 0) installs :func:`default_baffle`: a ring of width 0
+        would damp nothing, and every comparison with it would repeat the baffle-less curves."""
+        if self.baffle and self.baffle_w == 0:
+            self.param.update(**default_baffle(self.d, self.h, self.param.baffle_w.step))
 
     @param.depends(*PRESET_FIELDS, "mode_set", watch=True)
     def _follow_preset(self) -> None:

@@ -72,8 +72,25 @@ def test_an_edit_can_land_on_another_preset(state):
 
 
 def test_excitation_and_model_options_are_not_part_of_a_preset(state):
-    state.param.update(nu_x=0.8, E_ex=0.02, baffle=True, truncation="full")
+    state.param.update(nu_x=0.8, E_ex=0.02, truncation="full")
     assert state.preset == "A"
+    state.preset = "B"  # B defines its baffle: switching it on keeps the preset
+    state.baffle = True
+    assert state.preset == "B"
+
+
+def test_ticking_the_baffle_of_a_system_without_one_installs_the_papers_ring_scaled_to_the_tank(state):
+    assert (state.baffle_w, state.baffle_D) == (0.0, 0.0)  # system A has no baffle
+    state.baffle = True
+    assert (state.baffle_w, state.baffle_D) == (0.15, 0.15)  # B's 1.35, 1.50 cm over a = 14.6 cm, times 1.55 cm
+    assert state.preset == "custom" and state.problem() == ""
+
+
+def test_slider_values_are_kept_to_the_sliders_decimals(state):
+    state.nu_x = 0.8 + 2 * 0.0025  # 0.8050000000000002, as a browser slider sends it back
+    state.E_ex = 0.0115 + 1e-16
+    assert (state.nu_x, state.E_ex) == (0.805, 0.0115)
+    assert repr(state.nu_x) == "0.805"
 
 
 def test_slider_rounding_noise_keeps_the_preset(state):
