@@ -111,9 +111,9 @@ def test_preset_widget_recomputes_system_b(session):
 def test_baffle_slider_range_follows_the_tank(session):
     sidebar = controls(session.state)
     width = widget(sidebar, pn.widgets.FloatSlider, "Baffle width w (cm)")
-    assert width.end == pytest.approx(3.1 / 2)
+    assert width.end == pytest.approx(3.1 / 2 - width.step)  # the model admits w < a only
     session.state.preset = "B"
-    assert width.end == pytest.approx(29.2 / 2)
+    assert width.end == pytest.approx(29.2 / 2 - width.step)
 
 
 def test_computation_happens_in_the_executor_not_in_the_callback(clock):

@@ -1,7 +1,9 @@
 """The sidebar: preset, the main knobs, and an advanced section (model, damping, run, initial conditions).
 
 Sliders are linked through ``value_throttled``: the state changes when a slider is released, so dragging
-never queues stale work. The baffle sliders' ranges follow the tank (``w < a = d/2``, ``D ≤ h``). The
+never queues stale work. The baffle sliders' ranges follow the tank (``w < a = d/2``, so the width slider ends a
+step below ``a``; ``D ≤ h``), and they are disabled while the baffle is off. Every control carries its help
+(:func:`app.help.help_text`: symbol, meaning, unit, allowed range) as its tooltip. The
 Advanced card is filled when first opened; its modal damping ratios (one per mode, planar and nonplanar
 modes apart) and initial conditions (one per coordinate) follow the chosen mode set.
 """
@@ -15,10 +17,13 @@ import panel as pn
 from slosh_core.params import MODE_SETS
 
 from ..coordinates import mode_coordinates, mode_set_label
+from ..help import help_text
 from ..labels import is_planar
-from ..state import ALL_INITIAL_FIELDS, ALL_ZETA_FIELDS, AppState, initial_fields, zeta_fields
+from ..state import ALL_INITIAL_FIELDS, ALL_ZETA_FIELDS, AppState, initial_fields, largest_below, zeta_fields
 
-SLIDER_STEPS = {"nu_x": 0.0025, "E_ex": 0.0005, "baffle_w": 0.05, "baffle_D": 0.05, "zeta_x": 0.002}
+SLIDER_FIELDS = ("nu_x", "E_ex", "zeta_x", "baffle_w", "baffle_D")
+SLIDER_STEPS = {name: AppState.param[name].step for name in SLIDER_FIELDS}
+"""The sliders' steps: the state's (:class:`app.state.Stepped` keeps the values to their decimals)."""
 INPUT_STEPS = {"mu": 0.01, "nu1": 0.001, "B0": 1.0, "h": 0.05, "d": 0.05, **dict.fromkeys(ALL_ZETA_FIELDS, 0.0005),
                **dict.fromkeys(ALL_INITIAL_FIELDS, 0.001)}
 MODE_GROUPS = ((True, "*Planar modes* (cos mθ: in the excitation's plane)"),
@@ -32,16 +37,50 @@ def slider(state: AppState, name: str, **kw) -> pn.widgets.FloatSlider:
 
 def number_input(state: AppState, name: str) -> pn.widgets.FloatInput:
     """Return a numeric entry for the state's parameter ``name`` (applied on Enter or when it loses focus)."""
-    return pn.widgets.FloatInput.from_param(state.param[name], step=INPUT_STEPS[name], width=110)
+    return pn.widgets.FloatInput.from_param(state.param[name], step=INPUT_STEPS[name], width=110,
+                                            description=help_text(state, name))
+
+
+def select(state: AppState, name: str, **kw) -> pn.widgets.Select:
+    """Return a drop-down of the state's parameter ``name``."""
+    return pn.widgets.Select.from_param(state.param[name], description=help_text(state, name), **kw)
+
+
+def checkbox(state: AppState, name: str) -> pn.widgets.CheckBoxGroup:
+    """Return a check box of the state's Boolean parameter ``name``, its label part of the box.
+
+    A group of one option, not a ``Checkbox``: Bokeh draws a ``Checkbox``'s label as a text beside the box, so a
+    click on the label does nothing and a screen reader announces an unnamed box; a group's option is a
+    ``<label>`` around its box.
+    """
+    parameter = state.param[name]
+    box = pn.widgets.CheckBoxGroup(options=[parameter.label], value=[parameter.label] if getattr(state, name) else [],
+                                   margin=(5, 10))
+    box.param.watch(lambda event: setattr(state, name, bool(event.new)), "value")
+    state.param.watch(lambda event: setattr(box, "value", [parameter.label] if event.new else []), name)
+    return box
+
+
+def help_icon(state: AppState, name: str) -> pn.widgets.TooltipIcon:
+    """Return the help of field ``name`` as an icon, for a control that has no tooltip of its own (sliders and
+    groups of options have no ``description``)."""
+    return pn.widgets.TooltipIcon(value=help_text(state, name), margin=(5, 0))
+
+
+def with_help(state: AppState, name: str, control: pn.viewable.Viewable) -> pn.Row:
+    """Return ``control`` (of field ``name``) with its :func:`help_icon` on its right."""
+    return pn.Row(control, help_icon(state, name), sizing_mode="stretch_width", margin=0)
 
 
 def _follow_tank(state: AppState, width: pn.widgets.FloatSlider, depth: pn.widgets.FloatSlider) -> None:
+    """Keep the baffle sliders within what the model admits for the tank, and usable only with the baffle on."""
     def update(*_events):
-        width.end = state.d / 2
+        width.end = largest_below(state.d / 2, width.step)
         depth.end = state.h
+        width.disabled = depth.disabled = not state.baffle
 
     update()
-    state.param.watch(update, ["d", "h"])
+    state.param.watch(update, ["d", "h", "baffle"])
 
 
 def deferred_card(build: Callable[[], list], **card_options) -> pn.Card:
@@ -100,13 +139,14 @@ def advanced_inputs(state: AppState) -> list:
     grid = pn.GridBox(*(number_input(state, f) for f in ("d", "h", "mu", "nu1", "B0")), ncols=2)
     mode_set = pn.widgets.RadioBoxGroup.from_param(state.param.mode_set, options={
         mode_set_label(name): name for name in MODE_SETS}, inline=False)  # buttons would not fit the sidebar
-    run = pn.Row(pn.widgets.IntInput.from_param(state.param.t_end, step=50, width=110),
-                 pn.widgets.Select.from_param(state.param.dt, width=110))
+    run = pn.Row(pn.widgets.IntInput.from_param(state.param.t_end, step=50, width=110,
+                                                description=help_text(state, "t_end")),
+                 select(state, "dt", width=110))
     return [
         pn.pane.Markdown("**Tank and liquid** (cm; μ, ν1, B0 nondimensional)", margin=(0, 5)), grid,
-        pn.pane.Markdown("**Model**: sloshing modes, truncation, baffle formula", margin=(0, 5)), mode_set,
-        pn.Row(pn.widgets.Select.from_param(state.param.truncation, width=110),
-               pn.widgets.Select.from_param(state.param.baffle_formula, width=110)),
+        pn.pane.Markdown("**Model**: sloshing modes, truncation, baffle formula", margin=(0, 5)),
+        with_help(state, "mode_set", mode_set),
+        pn.Row(select(state, "truncation", width=110), select(state, "baffle_formula", width=110)),
         pn.pane.Markdown("**Modal damping ratios**", margin=(0, 5)), following_mode_set(state, damping_inputs),
         pn.pane.Markdown("**Run** (recompute mode) and **initial conditions** (units of d)", margin=(0, 5)),
         run, following_mode_set(state, initial_inputs),
@@ -120,16 +160,16 @@ def advanced(state: AppState) -> pn.Card:
 
 def controls(state: AppState) -> pn.Column:
     """Return the sidebar's widgets, all linked to ``state``."""
-    width, depth = slider(state, "baffle_w"), slider(state, "baffle_D")
+    width, depth = (slider(state, name, sizing_mode="stretch_width") for name in ("baffle_w", "baffle_D"))
     _follow_tank(state, width, depth)
     return pn.Column(
-        pn.widgets.Select.from_param(state.param.preset, sizing_mode="stretch_width"),
-        slider(state, "nu_x", format="0.0000"),
-        slider(state, "E_ex", format="0.0000"),
-        slider(state, "zeta_x", format="0.000"),
-        pn.widgets.Checkbox.from_param(state.param.baffle),
-        width,
-        depth,
+        select(state, "preset", sizing_mode="stretch_width"),
+        with_help(state, "nu_x", slider(state, "nu_x", format="0.0000", sizing_mode="stretch_width")),
+        with_help(state, "E_ex", slider(state, "E_ex", format="0.0000", sizing_mode="stretch_width")),
+        with_help(state, "zeta_x", slider(state, "zeta_x", format="0.000", sizing_mode="stretch_width")),
+        with_help(state, "baffle", checkbox(state, "baffle")),
+        with_help(state, "baffle_w", width),
+        with_help(state, "baffle_D", depth),
         advanced(state),
         sizing_mode="stretch_width",
     )

@@ -1,0 +1,48 @@
+"""Help on every control of the sidebar and its Advanced card, from one table: symbol, meaning, unit, range.
+
+The symbol and the meaning are the state's own (each parameter's ``label`` and ``doc``, :class:`app.state.AppState`);
+this module adds the unit of each field (:data:`UNITS`) and reads the allowed range from the parameter's bounds
+or choices, except for the baffle, whose range follows the tank (:data:`RANGES`). Units as in the state:
+lengths of the tank in cm, everything else nondimensional (mass M, length d, time √(M/k)). No Panel import.
+"""
+
+from __future__ import annotations
+
+import param
+
+from .state import ALL_INITIAL_FIELDS, ALL_ZETA_FIELDS, AppState
+
+NONE = "none (nondimensional)"
+TIME = "√(M/k), the structure's time scale"
+
+UNITS = {
+    "preset": "—", "nu_x": "none: ω over √(k/M)", "E_ex": "none: force over k d", "zeta_x": NONE,
+    "baffle": "—", "baffle_w": "cm", "baffle_D": "cm", "d": "cm", "h": "cm", "mu": NONE, "nu1": "none: over √(k/M)",
+    "B0": NONE, "mode_set": "—", "truncation": "—", "baffle_formula": "—", "t_end": TIME, "dt": TIME,
+    **dict.fromkeys(ALL_ZETA_FIELDS, NONE), **dict.fromkeys(ALL_INITIAL_FIELDS, "d (the tank diameter)"),
+}
+"""The unit of every field that has a control in the sidebar."""
+
+RANGES = {"baffle_w": "0 ≤ w < a = d/2 (the tank radius)", "baffle_D": "0 ≤ D ≤ h (the liquid depth)",
+          "baffle": "on or off"}
+"""Allowed ranges that the model sets from other fields, not the parameter's bounds."""
+
+
+def allowed(parameter: param.Parameter) -> str:
+    """Return the allowed values of ``parameter``: its bounds (``0.2 … 2``) or its choices."""
+    if isinstance(parameter, param.Selector):
+        return "one of " + ", ".join(str(v) for v in parameter.objects)
+    lo, hi = parameter.bounds
+    return f"{lo:g} … {hi:g}"
+
+
+def help_text(state: AppState, name: str) -> str:
+    """Return the help of field ``name``'s control: ``'ν_x: Excitation frequency … Unit: … Allowed: …'``.
+
+    Raises ``KeyError`` naming the field if it has no entry in :data:`UNITS`.
+    """
+    if name not in UNITS:
+        raise KeyError(f"field {name!r} has no help: give one of {sorted(UNITS)}")
+    parameter = state.param[name]
+    return (f"{parameter.label}: {parameter.doc} Unit: {UNITS[name]}. "
+            f"Allowed: {RANGES.get(name) or allowed(parameter)}.")
