@@ -44,6 +44,7 @@ from slosh_core.paper import FIG11_NU, FIG11_SETTINGS, LARGE_DAMPER, SMALL_DAMPE
 from slosh_core.progress import Progress, as_progress
 
 from .jobs import SharedResults
+from .state import default_baffle
 
 COMPARISONS = {"none": "This system only", "baffle": "Baffle on / off",
                "damper": f"ζ_x {SMALL_DAMPER:g} / {LARGE_DAMPER:g}", "fig11": "Fig. 11: all four"}
@@ -128,37 +129,42 @@ def _without_frequency(params: SystemParams, nu_x: float) -> SystemParams:
     return params.replace(nu_x=nu_x)
 
 
-def _case_label(p: SystemParams, compare: str) -> str:
+def _case_label(p: SystemParams, compare: str, default_ring: bool = False) -> str:
+    """Return the legend label of case ``p``; ``default_ring``: its baffle is the default one (the current system
+    has none)."""
+    baffle = "default baffle" if default_ring else "baffle"
     if compare == "baffle":
-        return f"baffle w {p.baffle_w:g}, D {p.baffle_D:g} cm" if p.baffle else "no baffle"
+        return f"{baffle} w {p.baffle_w:g}, D {p.baffle_D:g} cm" if p.baffle else "no baffle"
     if compare == "damper":
         return f"ζ_x = {p.zeta_x:g}"
     if compare == "fig11":
-        return f"{'baffle' if p.baffle else 'no baffle'}, ζ_x = {p.zeta_x:g}"
+        return f"{baffle if p.baffle else 'no baffle'}, ζ_x = {p.zeta_x:g}"
     return "this system"
 
 
 def comparison_cases(params: SystemParams, compare: str) -> tuple[Case, ...]:
     """Return the cases of comparison ``compare`` (:data:`COMPARISONS`): the current ``params`` first, then
-    the variants that differ from it (baffle toggled; ζ_x = 0.098 and 0.15; or the four of Fig. 11).
+    the variants that differ from it (baffle toggled; ζ_x = 0.098 and 0.15; or the four of Fig. 11). A system
+    without a baffle (w = 0, as system A) is compared with :func:`~app.state.default_baffle`, labelled "default".
 
     Raises ``ValueError`` (slosh_core's message) if a variant is not a valid system.
     """
     if compare not in COMPARISONS:
         raise ValueError(f"compare = {compare!r} is not allowed: use one of {tuple(COMPARISONS)}")
     dampers = (SMALL_DAMPER, LARGE_DAMPER)
+    ring = {} if params.baffle_w > 0 else default_baffle(params.d, params.h)  # a ring of width 0 damps nothing
     variants = {
         "none": [],
-        "baffle": [{"baffle": not params.baffle}],
+        "baffle": [{"baffle": not params.baffle, **ring}],
         "damper": [{"zeta_x": z, "zeta_y": z} for z in dampers],
-        "fig11": [{"baffle": b, "zeta_x": z, "zeta_y": z} for b in (False, True) for z in dampers],
+        "fig11": [{"baffle": b, "zeta_x": z, "zeta_y": z, **(ring if b else {})} for b in (False, True) for z in dampers],
     }[compare]
     suffix = " (current)" if compare != "none" else ""
     cases = [Case(_case_label(params, compare) + suffix, params)]
     for change in variants:
         p = params.replace(**change)
         if all(p != c.params for c in cases):
-            cases.append(Case(_case_label(p, compare), p))
+            cases.append(Case(_case_label(p, compare, default_ring=bool(ring)), p))
     return tuple(cases)
 
 

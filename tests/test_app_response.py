@@ -223,8 +223,20 @@ def test_comparisons_overlay_the_variants(session):
     session.show_view("Response")
     session.response.compare = "baffle"
     data = session.response.lines_source.data
-    assert data["case"] == ["no baffle (current)", "baffle w 0, D 0 cm"]
-    assert_curves_are(session.response, 1, expected_sweeps(session.state.system_params().replace(baffle=True)))
+    assert data["case"] == ["no baffle (current)", "default baffle w 0.15, D 0.15 cm"]  # system A has none
+    assert_curves_are(session.response, 1, expected_sweeps(session.state.system_params().replace(
+        baffle=True, baffle_w=0.15, baffle_D=0.15)))
+
+
+def test_the_baffle_comparisons_of_a_system_without_a_baffle_use_the_default_ring_and_repeat_no_curve(session):
+    session.show_view("Response")
+    session.response.compare = "fig11"
+    cases = session.response.job.result.request.cases
+    assert [c.label for c in cases] == ["no baffle, ζ_x = 0.05 (current)", "no baffle, ζ_x = 0.098",
+                                        "no baffle, ζ_x = 0.15", "default baffle, ζ_x = 0.098",
+                                        "default baffle, ζ_x = 0.15"]
+    assert all(c.params.baffle_w == 0.15 for c in cases if c.params.baffle)
+    assert len({c.label for c in cases}) == len(cases) == len(session.response.lines_source.data["case"])
 
 
 def test_fig11_comparison_sweeps_the_papers_four_cases():
