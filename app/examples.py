@@ -1,8 +1,9 @@
 """Guided examples: the paper's examples 1–3 (system A) and the Fig. 11 study (system B), one click each.
 
-Each example is a preset plus the state fields it sets, and a sentence on what to look for. The examples are
-the paper's, so they choose its mode set and truncation. Applying one switches to recompute mode, so the run
-starts from the example's initial conditions.
+Each example is a preset plus the state fields it sets, the view where its effect shows (the Simulation tab for
+single runs, the Response tab for the damping-osmosis sweeps), and one or two sentences on what to watch and
+why. The examples are the paper's, so they choose its mode set and truncation. Applying one switches to
+recompute mode, so the run starts from the example's initial conditions.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from dataclasses import dataclass, field
 from slosh_core.paper import E_EX, LARGE_DAMPER, SMALL_DAMPER
 
 from .coordinates import DEFAULT_MODE_SET
+from .session import AppSession
 from .state import ALL_INITIAL_FIELDS, AppState, seed_values
 
 SEED_FIELDS = {field: value for field, value in seed_values(DEFAULT_MODE_SET).items() if value}
@@ -22,12 +24,16 @@ _REST = dict.fromkeys(ALL_INITIAL_FIELDS, 0.0)
 
 @dataclass(frozen=True)
 class GuidedExample:
-    """A named set of choices: ``preset`` first, then ``settings`` (AppState fields), and what to look for."""
+    """A named set of choices: ``preset`` first, then ``settings`` (AppState fields), what to look for, the tab
+    ``view`` that shows it and, for a Response study, its comparison ``compare`` (a key of
+    :data:`app.analyses.COMPARISONS`)."""
 
     title: str
     preset: str
     settings: dict = field(default_factory=dict)
     look_for: str = ""
+    view: str = "Simulation"
+    compare: str | None = None
 
 
 def _system_a(nu_x: float, initial: dict) -> dict:
@@ -72,6 +78,12 @@ EXAMPLES: tuple[GuidedExample, ...] = (
         "Fig. 11: B at ν_x = 0.66, large damper ζ_x = 0.15", "B", _system_b(0.66, False, LARGE_DAMPER),
         "Compared with the small damper, both X and the sloshing are lower: the structure's damping "
         "permeates through the liquid."),
+    GuidedExample(
+        "Damping osmosis: B's sweeps, baffle and damper (Fig. 11)", "B", _system_b(0.85, False, SMALL_DAMPER),
+        "Four up and down sweeps of max |X| over ν_x: with the baffle the peak near ν1 ≈ 0.85 rises while the "
+        "side peaks fall, and the large damper lowers every curve. Damping reaches the structure through the "
+        "liquid, and near the sloshing frequency the baffle's acts against it.",
+        view="Response", compare="fig11"),
 )
 
 
@@ -80,3 +92,13 @@ def apply_example(state: AppState, example: GuidedExample) -> None:
     state.mode = "recompute"
     state.preset = example.preset
     state.param.update(**example.settings)
+
+
+def run_example(session: AppSession, example: GuidedExample) -> None:
+    """Apply ``example`` to the session's state (and its comparison to the Response tab), say what to watch
+    (``session.lesson``) and open the tab that shows it."""
+    apply_example(session.state, example)
+    if example.compare is not None:
+        session.response.compare = example.compare
+    session.lesson = f"**{example.title}.** {example.look_for}"
+    session.open_view(example.view)

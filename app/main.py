@@ -39,6 +39,9 @@ def lazy_tabs(session: AppSession, views=VIEWS) -> pn.Tabs:
 
     tabs.param.watch(open_tab, "active")
     open_tab()
+    names = [name for name, _ in views]
+    session.param.watch(lambda event: setattr(tabs, "active", names.index(event.new)) if event.new in names else None,
+                        "requested_view")  # a guided example opens the view where its effect shows
     return tabs
 
 

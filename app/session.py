@@ -13,6 +13,9 @@
   ``build_model``'s): a run of another mode set brings its own, and the views rebuild their figures for them.
 - :meth:`connect` puts the parameters and analysis settings in the URL and stops the background work when the
   session closes.
+- The live run starts only on Play and pauses when another tab is shown. :meth:`open_view` asks the page to
+  show a tab (``requested_view``, which the page's tabs follow); ``lesson`` is what a guided example says to
+  watch, shown above its view's plots.
 """
 
 from __future__ import annotations
@@ -89,6 +92,8 @@ class AppSession(param.Parameterized):
     summary = param.String("", doc="What the plots show.")
     coordinates = param.Parameter((), doc="Coordinates of the model whose history the plots show (its dof_names), "
                                           "a tuple of names.")
+    requested_view = param.String("", doc="The tab the session asks the page to show (see open_view); '' at first.")
+    lesson = param.String("", doc="What the guided example just applied says to watch, and why ('' if none).")
     portraits = param.ListSelector(default=[], objects=[], label="Phase portraits",
                                    doc="Coordinates whose phase portrait (q, dq/dt) is drawn; at first the "
                                        "nonplanar modes, whose portraits show the swirling set in.")
@@ -119,6 +124,7 @@ class AppSession(param.Parameterized):
         self.state.param.watch(self._on_system, list(SYSTEM_FIELDS))
         self.state.param.watch(self._on_mode, "mode")
         self.state.param.watch(lambda event: self.analysis.apply_preset(event.new), "preset")
+        self.state.param.watch(lambda _event: setattr(self, "lesson", ""), "preset")  # another system: not the example's
         self.recompute.param.watch(self._show_run, ["result", "error", "elapsed"])
         self.live.param.watch(self._stream_chunk, "chunk")
         self.live.param.watch(self._refresh_message, "error")
@@ -146,6 +152,7 @@ class AppSession(param.Parameterized):
             location.sync(self.analysis, ANALYSIS_URL_PARAMETERS, on_error=self._url_rejected)
             location.sync(self.response, RESPONSE_URL_PARAMETERS, on_error=self._url_rejected)
             location.sync(self.tank, TANK_URL_PARAMETERS, on_error=self._url_rejected)
+            self._sync_preset(location)
         if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
             pn.state.on_session_destroyed(lambda _context: self.close())
 
@@ -162,9 +169,19 @@ class AppSession(param.Parameterized):
 
     # what the views call --------------------------------------------------------------------------------
     def show_view(self, name: str) -> None:
-        """Say which tab is open (``'Response'``, ``'Bifurcation'`` …): the analyses of an open tab run."""
+        """Say which tab is open (``'Response'``, ``'Bifurcation'`` …): the analyses of an open tab run, and the
+        live run, which only the Simulation tab shows, pauses on the others."""
         self.response.active = name == "Response"
         self.stability.for_bifurcation = name == "Bifurcation"
+        if name != "Simulation":
+            self.live.pause()
+
+    def open_view(self, name: str) -> None:
+        """Ask the page to show tab ``name`` (``'Simulation'``, ``'Response'`` …), again if it already asked."""
+        if self.requested_view == name:
+            self.param.trigger("requested_view")
+        else:
+            self.requested_view = name
 
     def restart_live(self) -> None:
         """Return the live run to its initial conditions and clear the plots."""
@@ -210,10 +227,11 @@ class AppSession(param.Parameterized):
     def _on_mode(self, *_events) -> None:
         if not self._started:
             return
-        if self.state.mode == "run live":
+        if self.state.mode == "run live":  # it starts on Play: a run nobody asked for would run unwatched
             self.recompute.cancel()
             self.restart_live()
-            self.live.play()
+            self.live.pause()
+            self._live_summary()
         else:
             self.live.pause()
             self.request_recompute()
@@ -248,7 +266,7 @@ class AppSession(param.Parameterized):
 
     def _live_summary(self, *_events) -> None:
         if self.state.mode == "run live":
-            doing = "Running live" if self.live.playing else "Live run paused"
+            doing = "Running live" if self.live.playing else "Live run paused (▶ Play runs it)"
             self.summary = f"{doing}: t = {self.live.t:.1f}; the plots keep the last {LIVE_WINDOW:g} time units."
 
     def _show_history(self, result: SimulationResult, columns: dict) -> None:
@@ -285,14 +303,21 @@ class AppSession(param.Parameterized):
             location.sync(self.state, added, on_error=self._url_rejected)
         self._url_modal = wanted
 
+    def _sync_preset(self, location) -> None:
+        """Keep the URL's ``preset`` the page's, not the one the link was opened with (a guided example changes
+        it). The link's values are applied by then, and the preset follows from them: the URL is given it before
+        the two are synced, so that syncing applies no preset over those values."""
+        location.update_query(preset=self.state.preset)
+        location.sync(self.state, {"preset": "preset"}, on_error=self._url_rejected)
+
     def _apply_linked_preset(self, name) -> None:
         """Apply a hand-written link's ``preset=B`` before its other values (which then override the preset's).
 
         A copied link carries every field, the preset following from them; ``preset`` is only read, so a
         link written by hand (``?preset=B&nu_x=0.8``) gives System B at 0.8."""
-        if name is None:
+        if name is None or name == CUSTOM:  # a custom link's values are all in it
             return
-        if name in PRESET_NAMES and name != CUSTOM:
+        if name in PRESET_NAMES:
             self.state.preset = name
         else:
             self._url_rejected({"preset": name})

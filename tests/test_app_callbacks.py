@@ -197,6 +197,8 @@ def test_closed_session_drops_pending_work(clock):
 # --- run-live mode --------------------------------------------------------------------------------------
 def test_live_mode_advances_time_in_chunks(session, clock):
     session.state.mode = "run live"
+    assert not session.live.playing and not clock.running  # it starts on Play only
+    session.live.play()
     assert session.live.playing and clock.running and clock.period == TICK_MS
     assert len(session.source.data["t"]) == 0
     steps = session.live.steps_per_tick(0.1)
@@ -214,6 +216,7 @@ def test_live_mode_advances_time_in_chunks(session, clock):
 
 def test_changing_nu_x_while_live_changes_the_running_system_without_reset(session, clock):
     session.state.mode = "run live"
+    session.live.play()
     clock.fire()
     t1, state1 = session.live.t, session.live.state_vector
     rows_before = len(session.source.data["t"])
@@ -233,6 +236,7 @@ def test_changing_nu_x_while_live_changes_the_running_system_without_reset(sessi
 def test_live_window_is_bounded(session, clock):
     session.state.param.update(speed=200.0)  # 20 time units per tick
     session.state.mode = "run live"
+    session.live.play()
     for _ in range(20):
         clock.fire()
     assert session.live.t == pytest.approx(400.0)
@@ -243,18 +247,20 @@ def test_live_window_is_bounded(session, clock):
 
 def test_pause_play_and_reset(session, clock):
     view = simulation_view(session)
-    play = widget(view, pn.widgets.Toggle, "▶ Play / ❚❚ Pause")
+    play = widget(view, pn.widgets.Button, "▶ Play")
     reset = widget(view, pn.widgets.Button, "⟲ Reset")
     session.state.mode = "run live"
-    assert play.value
+    assert not session.live.playing
+    play._process_events({"clicks": 1})
+    assert session.live.playing and play.label == "❚❚ Pause"
     clock.fire()
-    play._process_events({"value": False})
-    assert not session.live.playing and not clock.running
+    play._process_events({"clicks": 2})
+    assert not session.live.playing and not clock.running and play.label == "▶ Play"
     assert "paused" in session.summary
     t_paused = session.live.t
     reset._process_events({"clicks": 1})
     assert session.live.t == 0.0 and len(session.source.data["t"]) == 0 and t_paused > 0
-    play._process_events({"value": True})
+    play._process_events({"clicks": 3})
     clock.fire()
     first = simulate(session.state.system_params(), t_end=session.live.t, dt=0.1, initial=session.state.initial())
     assert_source_is(session.source, first)
@@ -262,6 +268,7 @@ def test_pause_play_and_reset(session, clock):
 
 def test_invalid_input_pauses_the_live_run_with_the_message(session, clock):
     session.state.mode = "run live"
+    session.live.play()
     clock.fire()
     session.state.baffle_w = 2.0
     assert "baffle_w" in session.message
@@ -272,6 +279,7 @@ def test_invalid_input_pauses_the_live_run_with_the_message(session, clock):
 def test_live_run_that_stops_pauses_and_says_why(session, clock):
     session.state.param.update(E_ex=0.05, truncation="full", speed=200.0)
     session.state.mode = "run live"
+    session.live.play()
     for _ in range(3):
         if clock.running:
             clock.fire()
@@ -282,6 +290,7 @@ def test_live_run_that_stops_pauses_and_says_why(session, clock):
 
 def test_back_to_recompute_runs_from_the_initial_conditions(session, clock):
     session.state.mode = "run live"
+    session.live.play()
     clock.fire()
     session.state.mode = "recompute"
     assert not clock.running

@@ -174,6 +174,7 @@ def test_the_csv_has_every_coordinate(session):
 
 def test_a_live_run_starts_again_for_another_mode_set(session, clock):
     session.state.mode = "run live"
+    session.live.play()
     clock.fire()
     clock.fire()
     session.state.mode_set = "8"

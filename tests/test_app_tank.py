@@ -182,6 +182,7 @@ def test_bad_grid_or_time_input_gets_the_pages_message(session):
 def test_live_pieces_report_over_the_window(session, clock):
     TankView(session)
     session.state.mode = "run live"
+    session.live.play()
     assert session.tank.live and session.tank.samples == 0
     rows = []
     for _ in range(3):

@@ -6,7 +6,7 @@ import panel as pn
 
 from slosh_core import paper
 
-from ..examples import EXAMPLES, GuidedExample, apply_example
+from ..examples import EXAMPLES, GuidedExample, run_example
 from ..session import AppSession
 
 EQUATIONS = (
@@ -55,9 +55,9 @@ always better.
 
 
 def example_card(session: AppSession, example: GuidedExample) -> pn.Row:
-    """Return a button that applies ``example`` in one click, next to what to look for."""
+    """Return a button that applies ``example`` in one click and opens its view, next to what to look for."""
     button = pn.widgets.Button(label=example.title, width=340, color="light")
-    button.on_click(lambda _event: apply_example(session.state, example))
+    button.on_click(lambda _event: run_example(session, example))
     return pn.Row(button, pn.pane.Markdown(example.look_for, sizing_mode="stretch_width", margin=(0, 10)),
                   sizing_mode="stretch_width")
 
@@ -101,8 +101,8 @@ def model_view(session: AppSession) -> pn.Column:
         *equation_panes(),
         pn.pane.Markdown(PHYSICS, sizing_mode="stretch_width"),
         "### Guided examples",
-        "One click sets the paper's case and recomputes; the summary line above the plots "
-        "(Simulation tab) lists the tail amplitudes to compare.",
+        "One click sets the paper's case, recomputes and opens the view where the effect shows, with what to "
+        "watch above the plots; the summary line there lists the tail amplitudes to compare.",
         *(example_card(session, e) for e in EXAMPLES),
         "## The current system",
         *summary_tables(session),

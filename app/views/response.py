@@ -30,6 +30,7 @@ from .analysis import (
     setting_input,
     special_points,
 )
+from .lesson import lesson_note
 from .plotting import AxisStyle, add_glyph
 
 STABLE_COLOR, SWIRL_COLOR = "#000000", "#7b3294"
@@ -126,7 +127,7 @@ def response_view(session: AppSession) -> pn.Column:
                                styles={"font-size": "0.9em"})
     key = pn.pane.Markdown(KEY, sizing_mode="stretch_width", margin=(0, 10), styles={"font-size": "0.8em",
                                                                                      "color": "#555"})
-    above = [settings_row(session), choices_row(session),
+    above = [lesson_note(session), settings_row(session), choices_row(session),
              pn.Row(run, stop, job_progress(study.job), status, sizing_mode="stretch_width"), *messages(study), readout]
     view = pn.Column(*above, key, sizing_mode="stretch_width")
     plots: dict[str, pn.Column] = {}

@@ -8,14 +8,33 @@ import panel as pn
 
 from ..session import AppSession
 from .history import time_histories
+from .lesson import lesson_note
 from .phase import PORTRAIT_WIDTH, phase_portraits
 from .tank import tank_view
+
+PLAY, PAUSE = "▶ Play", "❚❚ Pause"
+
+
+def play_button(session: AppSession) -> pn.widgets.Button:
+    """Return the live run's one button, which does what it reads: ▶ Play while paused, ❚❚ Pause while running.
+
+    A button, not a toggle labelled with both: a toggle showed its state, not its action, and one that was on
+    read "▶ Play" yet paused.
+    """
+    button = pn.widgets.Button(width=110, color="success")
+
+    def relabel(*_events):
+        button.label = PAUSE if session.live.playing else PLAY
+
+    relabel()
+    session.live.param.watch(relabel, "playing")
+    button.on_click(lambda _event: session.live.pause() if session.live.playing else session.live.play())
+    return button
 
 
 def transport(session: AppSession) -> pn.Row:
     """Return play/pause, reset and speed controls of the live run (shown in run-live mode only)."""
-    play = pn.widgets.Toggle.from_param(session.live.param.playing, label="▶ Play / ❚❚ Pause", width=150,
-                                        color="success")
+    play = play_button(session)
     reset = pn.widgets.Button(label="⟲ Reset", width=90)
     reset.on_click(lambda _event: session.restart_live())
     speed = pn.widgets.FloatSlider.from_param(session.state.param.speed, step=1.0, width=220)
@@ -24,7 +43,8 @@ def transport(session: AppSession) -> pn.Row:
 
 
 def status(session: AppSession) -> pn.Column:
-    """Return the message alert (visible only when something is wrong) and the summary of the plots.
+    """Return the message alert (visible only when something is wrong), the guided example's note and the
+    summary of the plots.
 
     No busy spinner: a run takes milliseconds, and toggling an indicator's visibility makes the browser lay
     the whole page out again, which costs more than the run.
@@ -33,7 +53,7 @@ def status(session: AppSession) -> pn.Column:
                           visible=session.param.message.rx.bool())
     summary = pn.pane.Markdown(session.param.summary, sizing_mode="stretch_width", margin=(0, 10),
                                styles={"font-size": "0.9em"})
-    return pn.Column(alert, summary, sizing_mode="stretch_width")
+    return pn.Column(alert, lesson_note(session), summary, sizing_mode="stretch_width")
 
 
 def download(session: AppSession) -> pn.widgets.FileDownload:

@@ -64,6 +64,7 @@ def test_the_tank_view_animates_with_the_live_run(app_page, console_errors, scre
     page = app_page
     page.wait_for_function(DRAWN, timeout=30_000)
     page.get_by_text("run live").click()
+    page.get_by_role("button", name="▶ Play").click()
     page.wait_for_function(f"() => ({LABEL}).data.text[0].endsWith('(live)')", timeout=30_000)
     before = page.evaluate(FRAME)
     page.wait_for_timeout(1000)

@@ -1,0 +1,109 @@
+"""The lesson path and the session's classroom bugs, headless: each guided example opens the tab where its
+effect shows with what to watch above the plots; the URL says the example's preset and carries no float noise;
+the live run starts on Play only, its button does what it reads, and it pauses on another tab."""
+
+import panel as pn
+import pytest
+from panel.io.location import Location
+
+from app.examples import EXAMPLES, run_example
+from app.main import VIEWS, lazy_tabs
+from app.runner import run_inline
+from app.session import AppSession
+from app.testing import ManualClock, ManualExecutor
+from app.views.lesson import lesson_note
+
+pytestmark = pytest.mark.usefixtures("isolated_app")
+NAMES = [name for name, _ in VIEWS]
+
+
+@pytest.fixture
+def quiet_session():
+    """A session whose runs and sweeps are queued, never computed: the tests look at what the page shows."""
+    s = AppSession(executor=ManualExecutor(), dispatch=run_inline, clock=ManualClock())
+    s.start()
+    yield s
+    s.close()
+
+
+@pytest.mark.parametrize("example", EXAMPLES, ids=lambda e: e.title)
+def test_each_guided_example_opens_its_view_and_says_what_to_watch(quiet_session, example):
+    s = quiet_session
+    tabs = lazy_tabs(s)
+    tabs.active = NAMES.index("Model & teaching")
+    run_example(s, example)
+    assert tabs.active == NAMES.index(example.view)
+    assert example.view == ("Response" if example.compare else "Simulation")
+    notes = [n for n in tabs[tabs.active].select(pn.pane.Alert) if n.alert_type == "info"]
+    assert len(notes) == 1 and notes[0].visible
+    assert example.look_for in notes[0].object and example.title in notes[0].object
+    if example.compare:
+        assert s.response.compare == example.compare and s.response.active
+
+
+def test_the_lesson_path_has_the_papers_examples_and_the_damping_osmosis_sweeps_on_b():
+    views = {e.title: e.view for e in EXAMPLES}
+    assert [views[t] for t in ("Example 1: A, ν_x = 0.80", "Example 2: A, ν_x = 0.90",
+                               "Example 3: A, ν_x = 0.90, at rest")] == ["Simulation"] * 3
+    study, = (e for e in EXAMPLES if e.view == "Response")
+    assert study.preset == "B" and study.compare == "fig11"
+
+
+def test_an_example_opens_its_view_again_after_the_user_left_it(quiet_session):
+    tabs = lazy_tabs(quiet_session)
+    run_example(quiet_session, EXAMPLES[0])
+    tabs.active = NAMES.index("Bifurcation")
+    run_example(quiet_session, EXAMPLES[0])
+    assert tabs.active == NAMES.index("Simulation")
+
+
+def test_the_note_goes_with_another_preset(quiet_session):
+    note = lesson_note(quiet_session)
+    run_example(quiet_session, EXAMPLES[0])
+    assert note.visible
+    quiet_session.state.preset = "B"
+    assert not note.visible and quiet_session.lesson == ""
+
+
+def test_the_url_says_the_examples_preset(quiet_session):
+    location = Location(search="?preset=B&nu_x=0.8")
+    quiet_session.connect(location=location)
+    assert quiet_session.state.preset == "B" and location.query_params["preset"] == "B"
+    run_example(quiet_session, EXAMPLES[0])  # system A
+    assert location.query_params["preset"] == "A" and location.query_params["nu_x"] == 0.8
+    quiet_session.state.d = 3.2
+    assert location.query_params["preset"] == "custom"
+
+
+def test_a_custom_link_keeps_its_values(quiet_session):
+    location = Location(search="?preset=custom&d=3.2&nu_x=0.85")
+    quiet_session.connect(location=location)
+    assert (quiet_session.state.preset, quiet_session.state.d, quiet_session.state.nu_x) == ("custom", 3.2, 0.85)
+    assert quiet_session.message == ""
+
+
+def test_the_url_carries_no_float_noise(quiet_session):
+    location = Location(search="")
+    quiet_session.connect(location=location)
+    quiet_session.state.nu_x = 0.8 + 2 * 0.0025  # 0.8050000000000002, as the slider sends it
+    assert location.query_params["nu_x"] == 0.805 and "nu_x=0.805&" in location.search + "&"
+
+
+def test_the_live_run_starts_on_play_only_and_pauses_on_another_tab(quiet_session):
+    s = quiet_session
+    from app.views.simulation import play_button
+
+    button = play_button(s)
+    s.state.mode = "run live"
+    assert not s.live.playing and button.label == "▶ Play"
+    assert "▶ Play" in s.summary
+    button.clicks += 1
+    assert s.live.playing and button.label == "❚❚ Pause"
+    s.show_view("Response")
+    assert not s.live.playing and button.label == "▶ Play"
+    s.show_view("Simulation")
+    assert not s.live.playing  # back on the tab, it waits for Play again
+    button.clicks += 1
+    assert s.live.playing
+    button.clicks += 1
+    assert not s.live.playing
