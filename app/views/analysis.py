@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 import panel as pn
 from bokeh.events import Tap
-from bokeh.models import BasicTicker, GlyphRenderer, HoverTool, Legend, LegendItem, Range1d, Scatter, Span
+from bokeh.models import BasicTicker, ColumnDataSource, GlyphRenderer, HoverTool, Legend, LegendItem, Range1d, Scatter, Span
 from bokeh.plotting import figure
 
 from ..analyses import AnalysisSettings
@@ -53,8 +53,23 @@ def frequency_style() -> AxisStyle:
 
 
 def frequency_figure(x_range: Range1d, y_label: str, style: AxisStyle, height: int = 230, **options) -> figure:
-    """Return an empty :func:`~.plotting.bare_figure` over ``ν_x``, its axes drawn in ``style``."""
-    return bare_figure(style, "ν_x", y_label, x_range=x_range, height=height, sizing_mode="stretch_width", **options)
+    """Return an empty :func:`~.plotting.bare_figure` over ``ν_x``, its axes drawn in ``style``, its y axis from 0.
+
+    Every quantity these figures draw is a magnitude (an amplitude, a multiplier's modulus, a radius, E_ex), so
+    the y range always holds 0: an invisible point there (:func:`zero_anchor`) gives the automatic range
+    bounds before any data has come, where BokehJS would find none and warn "could not set initial ranges" at
+    every repaint (150 times on a first visit of the Response tab).
+    """
+    fig = bare_figure(style, "ν_x", y_label, x_range=x_range, height=height, sizing_mode="stretch_width", **options)
+    fig.renderers.append(zero_anchor(x_range.start))
+    return fig
+
+
+def zero_anchor(x: float) -> GlyphRenderer:
+    """Return an invisible point at (``x``, 0) that keeps a figure's automatic y range defined while its sources
+    are empty (an invisible renderer still counts for an automatic range)."""
+    return GlyphRenderer(data_source=ColumnDataSource({"x": [x], "y": [0.0]}), glyph=Scatter(x="x", y="y", size=0),
+                         visible=False)
 
 
 def special_points(y: str) -> Scatter:

@@ -39,4 +39,5 @@ def time_histories(source: ColumnDataSource) -> GridPlot:
                           sizing_mode="stretch_width", height=height + (AXIS_HEIGHT if last else 0),
                           x_label="t", x_axis=last)
         figures.append(fig)
-    return gridplot([[f] for f in figures], sizing_mode="stretch_width", toolbar_location="above")
+    return gridplot([[f] for f in figures], sizing_mode="stretch_width", toolbar_location="above",
+                    toolbar_options={"logo": None})  # said once: a figure without one made Bokeh warn of competing logos

@@ -25,4 +25,4 @@ def phase_portraits(source: ColumnDataSource, coordinates) -> GridPlot:
     height = PORTRAIT_HEIGHTS[0] if len(pairs) <= 2 else PORTRAIT_HEIGHTS[1]
     figures = [line_figure(source, q, v, color(q), width=PORTRAIT_WIDTH, height=height, x_label=q, style=style)
                for q, v in pairs]
-    return gridplot([[f] for f in figures], toolbar_location="above")
+    return gridplot([[f] for f in figures], toolbar_location="above", toolbar_options={"logo": None})
