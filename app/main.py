@@ -2,6 +2,7 @@
 
 import panel as pn
 
+from .links import allow_link_digits
 from .session import AppSession
 from .views.bifurcation import bifurcation_view
 from .views.controls import controls
@@ -62,6 +63,7 @@ def build_page(session: AppSession, location=None) -> pn.template.BootstrapTempl
 
 
 if pn.state.served:
+    allow_link_digits()  # before Panel reads the link (app.links)
     _session = AppSession()
     _session.connect()
     pn.state.onload(_session.start)

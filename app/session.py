@@ -33,6 +33,7 @@ from .analyses import AnalysisSettings
 from .coordinates import nonplanar_coordinates
 from .data import empty_columns, history_columns, history_csv
 from .jobs import analysis_executor
+from .links import clean_query
 from .live import Clock, LiveChunk, LiveRunner
 from .model_tables import model_summary
 from .runner import Dispatch, LatestTask, loop_dispatcher, shared_executor
@@ -144,6 +145,7 @@ class AppSession(param.Parameterized):
         defaults to the page's), so that a link reproduces the page; clean up on close."""
         location = location if location is not None else pn.state.location
         if location is not None:
+            dropped = self._clean_link(location)  # before the app reads a value (app.links)
             self._apply_linked_preset(location.query_params.get("preset"))
             # the state first: its preset sets the analysis settings, which the link's own then override
             location.sync(self.state, URL_PARAMETERS, on_error=self._url_rejected)
@@ -153,6 +155,10 @@ class AppSession(param.Parameterized):
             location.sync(self.response, RESPONSE_URL_PARAMETERS, on_error=self._url_rejected)
             location.sync(self.tank, TANK_URL_PARAMETERS, on_error=self._url_rejected)
             self._sync_preset(location)
+            if dropped:  # said once the link's own values are applied (applying them clears the link's message)
+                self._say_dropped(dropped)
+            # the page sends its own address once it is shown: clean that too
+            location.param.watch(lambda _event: self._say_dropped(self._clean_link(location)), "search")
         if pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
             pn.state.on_session_destroyed(lambda _context: self.close())
 
@@ -322,6 +328,20 @@ class AppSession(param.Parameterized):
         else:
             self._url_rejected({"preset": name})
 
+    @staticmethod
+    def _clean_link(location) -> list[str]:
+        """Drop what a link may not hold from ``location``'s query (:func:`app.links.clean_query`); say what."""
+        search, dropped = clean_query(location.search)
+        if dropped:
+            location.search = search
+        return dropped
+
+    def _say_dropped(self, dropped: list[str]) -> None:
+        if dropped:
+            self._link_problem = " ".join([*dropped, self._link_problem]).strip()
+            self._refresh_message()
+
     def _url_rejected(self, values: dict) -> None:
-        self._link_problem = f"The link's parameters {values} could not be applied: some are outside the allowed ranges."
+        shown = {k: (v if len(repr(v)) <= 24 else f"{repr(v)[:20]}…") for k, v in values.items()}
+        self._link_problem = f"The link's parameters {shown} could not be applied: some are outside the allowed ranges."
         self._refresh_message()
