@@ -14,13 +14,31 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .equations import reference_frequency
+from .equations import Model, build_model, reference_frequency
 from .kernels import STATUS, kernel_for, pack, structure_key
 from .params import SystemParams
 
 AMPLITUDE_BOUND = 2.0
 """Largest allowed ``|P_i|`` (units of d): two tank diameters is far past any weakly nonlinear model's
 validity, so the lane is reported as a diverging response instead of integrated on."""
+
+RK4_STABILITY_LIMIT = 2.78
+"""RK4 is stable for ``|λ dt| <= 2.78`` along the real axis and 2.83 along the imaginary axis of the step's
+eigenvalue ``λ dt``: 2.78 covers both, so every lightly or heavily damped linear mode."""
+
+STEP_MARGIN = 0.9
+"""Fraction of :data:`RK4_STABILITY_LIMIT` a step may use: the nonlinear terms stiffen the response a little
+beyond the linear frequencies (measured: the default steps, dt 0.1 and 0.5, use 0.14 and 0.7 of it)."""
+
+MAX_LANE_STEPS = 200_000_000
+"""Default work budget of one request, in lane-steps (one compiled RK4 step of one lane): about 80 s of one
+core at the measured 2.5 million lane-steps per second (40 s on the engine's two threads). The paper's
+largest computation (the damping-osmosis sweeps of ``slosh reproduce``) needs 3.9e7. The CLI raises it
+with ``--max-lane-steps``; a server passes its own setting."""
+
+LANE_STEPS_PER_S = 2.5e6
+"""Compiled lane-steps per second on one core (measured, benchmarks/bench_engine.py): sizes rounds, and the
+time an over-budget request is told it would take."""
 
 LANE_THREADS = ThreadPoolExecutor(max_workers=2, thread_name_prefix="slosh-lanes")
 """The threads that batched kernel calls split their lanes over (the kernels release the GIL)."""
@@ -50,6 +68,39 @@ class LaneResult:
         if code == 0:
             return ""
         return f"{STATUS[code]} at t = {self.t_stop[lane]:.6g}"
+
+
+def stiffest_rate(model: Model) -> tuple[float, str]:
+    """Return the largest ``|λ|`` (per nondimensional time) of the linearized system ``M0 P̈ + C Ṗ + K P = 0``
+    and the coordinate that moves most in that eigenvector (the baffle's amplitude-dependent damping left out)."""
+    n = model.ndof
+    m_inv = np.linalg.inv(np.asarray(model.M0))
+    a = np.block([[np.zeros((n, n)), np.eye(n)],
+                  [-m_inv @ np.asarray(model.K), -m_inv @ np.diag(np.asarray(model.damping))]])
+    values, vectors = np.linalg.eig(a)
+    k = int(np.argmax(np.abs(values)))
+    return float(abs(values[k])), model.dof_names[int(np.argmax(np.abs(vectors[:n, k])))]
+
+
+def check_step(params: SystemParams, dt: float, name: str = "dt") -> None:
+    """Raise ``ValueError`` unless the RK4 step ``dt`` is stable for ``params``' stiffest linear mode with the
+    margin: ``stiffest_rate · dt <= STEP_MARGIN · RK4_STABILITY_LIMIT``. ``name`` is the step's name in the message."""
+    rate, coordinate = stiffest_rate(build_model(params))
+    limit = STEP_MARGIN * RK4_STABILITY_LIMIT / rate
+    if not dt <= limit:
+        raise ValueError(f"{name} = {dt!r} is not allowed: RK4 is stable for |λ dt| <= {RK4_STABILITY_LIMIT} and the "
+                         f"stiffest linear frequency of this model is |λ| = {rate:.4g} (mostly {coordinate}), so with a "
+                         f"margin of {STEP_MARGIN:g} the step must be at most {limit:.4g}")
+
+
+def check_budget(lane_steps: float, max_lane_steps: float, what: str) -> None:
+    """Raise ``ValueError`` if ``lane_steps`` (``what`` says of what) exceed the budget ``max_lane_steps``."""
+    if not (isinstance(max_lane_steps, (int, float)) and max_lane_steps > 0):
+        raise ValueError(f"max_lane_steps = {max_lane_steps!r} is not allowed: it must be a number > 0")
+    if not lane_steps <= max_lane_steps:
+        raise ValueError(f"{what} needs {lane_steps:.3g} lane-steps (about {lane_steps / LANE_STEPS_PER_S:.3g} s of one "
+                         f"core): the budget is max_lane_steps = {max_lane_steps:.3g} per request; raise it "
+                         "(slosh --max-lane-steps), or use a larger step, a shorter time or fewer frequencies")
 
 
 def coefficient_matrix(params: Sequence[SystemParams]) -> np.ndarray:

@@ -11,13 +11,32 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import DOP853
 
-from .engine import AMPLITUDE_BOUND, integrate_lanes
+from .engine import AMPLITUDE_BOUND, MAX_LANE_STEPS, check_budget, check_step, integrate_lanes
 from .equations import Model, acceleration, build_model, check_state, mass_matrix, wall_height
 from .errors import ModelError
 from .kernels import STATUS
-from .params import SystemParams
+from .params import BOUNDS, TIME_MAX, SystemParams
 
 ENGINES = ("numba", "numpy")
+
+MAX_SAMPLES = 1_000_000
+"""Default limit on the samples a history keeps (``t_end / (dt · record_every)``): about 250 MB while it is
+built and post-processed (measured peak 1.3 GB for 1e7 samples). Raise it with ``max_samples`` (CLI
+``--max-samples``) or keep every k-th step (``record_every``, CLI ``--record-every``)."""
+
+NUMPY_STEP_COST = 1000
+"""Cost of one reference-RHS (``engine='numpy'``) RK4 step in compiled lane-steps (measured: 0.5 ms vs 0.4 µs)."""
+
+DOP853_COST_PER_TIME = 20_000
+"""Cost of DOP853 (in Python, adaptive) per unit of nondimensional time, in compiled lane-steps (measured:
+about 130 time units per second at rtol 1e-9)."""
+
+INITIAL_BOUND = 100.0
+"""Largest allowed initial |P_i| (units of d). A start beyond ``amplitude_bound`` is a diverged response
+(:class:`IntegrationError` at the first step); a start far beyond it would overflow in the first step."""
+
+VELOCITY_BOUND = 2000.0
+"""Largest allowed initial |Ṗ_i| (d per unit time): :data:`INITIAL_BOUND` times the largest frequency, 20."""
 
 
 class IntegrationError(ModelError):
@@ -90,13 +109,28 @@ def initial_state(model: Model, initial=None) -> np.ndarray:
 
 
 def _validate_times(t_end: float, dt: float, t_start: float) -> None:
-    for name, value in (("t_end", t_end), ("dt", dt), ("t_start", t_start)):
-        if not np.isfinite(value):
-            raise ValueError(f"{name} = {value!r} is not finite")
-    if not t_end > t_start:
-        raise ValueError(f"t_end = {t_end!r} must be greater than t_start = {t_start!r}")
-    if not 0 < dt <= (t_end - t_start):
-        raise ValueError(f"dt = {dt!r} is not allowed: it must be in (0, t_end - t_start]")
+    """Raise ``ValueError`` unless the times are in their :data:`~slosh_core.params.BOUNDS` and ``dt`` fits in the span."""
+    if not (isinstance(t_start, (int, float)) and np.isfinite(t_start) and abs(t_start) <= TIME_MAX):
+        raise ValueError(f"t_start = {t_start!r} is not allowed: it must be a finite number in [-{TIME_MAX:g}, {TIME_MAX:g}]")
+    if not (isinstance(t_end, (int, float)) and np.isfinite(t_end) and 0 < t_end - t_start <= TIME_MAX):
+        raise ValueError(f"t_end = {t_end!r} is not allowed: it must be a finite number in (t_start, t_start + "
+                         f"{TIME_MAX:g}] (t_start = {t_start!r}; {BOUNDS['t_end'].reason})")
+    BOUNDS["dt"].check("dt", dt)
+    if not dt <= (t_end - t_start):
+        raise ValueError(f"dt = {dt!r} is not allowed: it must be in [{BOUNDS['dt'].lo:g}, t_end - t_start] = "
+                         f"[{BOUNDS['dt'].lo:g}, {t_end - t_start:g}]")
+
+
+def _check_initial(model: Model, y0: np.ndarray) -> None:
+    """Raise ``ValueError`` unless every initial |P_i| is at most :data:`INITIAL_BOUND` and every |Ṗ_i| at most
+    :data:`VELOCITY_BOUND`."""
+    n = model.ndof
+    for offset, limit, prefix in ((0, INITIAL_BOUND, ""), (n, VELOCITY_BOUND, "d")):
+        part = np.abs(y0[offset:offset + n])
+        if np.any(part > limit):
+            i = int(np.argmax(part))
+            raise ValueError(f"initial condition {prefix}{model.dof_names[i]} = {y0[offset + i]!r} is not allowed: it "
+                             f"must be in [-{limit:g}, {limit:g}] (units of d{' per unit time' if prefix else ''})")
 
 
 def _guard(model: Model, y: np.ndarray, t: float, bound: float) -> None:
@@ -275,6 +309,8 @@ def simulate(
     amplitude_bound: float = AMPLITUDE_BOUND,
     raise_on_error: bool = True,
     engine: str = "numba",
+    max_samples: int = MAX_SAMPLES,
+    max_lane_steps: float = MAX_LANE_STEPS,
 ) -> SimulationResult:
     """Return the :class:`SimulationResult` of ``params`` from ``t_start`` to ``t_end`` (nondimensional).
 
@@ -288,20 +324,38 @@ def simulate(
     ``M(P)`` stops being positive definite, or a coordinate exceeds ``amplitude_bound`` (units of d),
     :class:`IntegrationError` is raised naming the time and cause (its ``partial`` holds the history so
     far); with ``raise_on_error=False`` the partial result is returned with ``info['error']`` set.
+
+    Bounds, checked before any step (``ValueError``): the times and ``dt`` in their
+    :data:`~slosh_core.params.BOUNDS`; an RK4 ``dt`` within the stability limit of the stiffest linear mode
+    (:func:`~slosh_core.engine.check_step`); at most ``max_samples`` samples; at most ``max_lane_steps`` of work
+    (compiled RK4 steps, or their equivalent: :data:`NUMPY_STEP_COST`, :data:`DOP853_COST_PER_TIME`); initial
+    coordinates within :data:`INITIAL_BOUND` and velocities within :data:`VELOCITY_BOUND`.
     """
     if method not in METHODS:
         raise ValueError(f"method = {method!r} is not allowed: use one of {tuple(METHODS)}")
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r} is not allowed: use one of {ENGINES}")
     _validate_times(t_end, dt, t_start)
-    if int(record_every) < 1:
-        raise ValueError(f"record_every = {record_every!r} must be a positive integer")
+    if not (isinstance(record_every, (int, np.integer)) and record_every >= 1):
+        raise ValueError(f"record_every = {record_every!r} is not allowed: it must be a positive integer")
     model = build_model(params)
     y0 = initial_state(model, initial)
+    _check_initial(model, y0)
     entry = METHODS[method]
-    if entry.fixed_step and abs((t_end - t_start) / dt - round((t_end - t_start) / dt)) > 1e-9 * (t_end - t_start) / dt:
-        raise ValueError(f"dt = {dt!r} does not divide t_end - t_start = {t_end - t_start!r} into whole steps")
+    span = t_end - t_start
+    if entry.fixed_step:
+        check_step(params, dt)
+        if abs(span / dt - round(span / dt)) > 1e-9 * span / dt:
+            raise ValueError(f"dt = {dt!r} does not divide t_end - t_start = {span!r} into whole steps")
     used = engine if engine in entry.engines else "numpy"
+    samples = span / dt / record_every + 1
+    if not samples <= max_samples:
+        raise ValueError(f"t_end - t_start = {span:g} with dt = {dt:g} and record_every = {record_every} keeps "
+                         f"{samples:.4g} samples: at most max_samples = {max_samples:g} are allowed (about "
+                         f"{max_samples * 250 / 1e6:.0f} MB); raise it (slosh simulate --max-samples) or keep every "
+                         "k-th step (--record-every)")
+    work = span * DOP853_COST_PER_TIME if not entry.fixed_step else span / dt * (NUMPY_STEP_COST if used == "numpy" else 1)
+    check_budget(work, max_lane_steps, f"this {method} run ({used} engine, t_end - t_start = {span:g}, dt = {dt:g})")
     run = _Run(model, y0, t_start, t_end, dt, int(record_every), amplitude_bound, rtol, atol)
     ts, ys, failure = entry.engines[used](run)
     n = model.ndof

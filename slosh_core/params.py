@@ -41,19 +41,85 @@ its widgets without importing the numerics, from these names. Tests check that e
 names here."""
 
 
+@dataclass(frozen=True)
+class Bound:
+    """The admissible range ``lo (<|<=) value (<|<=) hi`` of one input and why (docs/model.md, "Admissible inputs")."""
+
+    lo: float | None
+    hi: float | None
+    reason: str
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def describe(self) -> str:
+        """Return the range as ``[lo, hi]`` / ``(lo, hi]`` …"""
+        left = "(" if self.lo_open or self.lo is None else "["
+        right = ")" if self.hi_open or self.hi is None else "]"
+        lo_s = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi_s = "inf" if self.hi is None else f"{self.hi:g}"
+        return f"{left}{lo_s}, {hi_s}{right}"
+
+    def contains(self, value) -> bool:
+        """Return whether ``value`` is a finite real number in the range."""
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        if ok and self.lo is not None:
+            ok = value > self.lo if self.lo_open else value >= self.lo
+        if ok and self.hi is not None:
+            ok = value < self.hi if self.hi_open else value <= self.hi
+        return bool(ok)
+
+    def check(self, name: str, value) -> None:
+        """Raise ``ValueError`` naming ``name``, ``value``, the range and its reason unless the range holds ``value``."""
+        if not self.contains(value):
+            raise ValueError(f"{name} = {value!r} is not allowed: it must be a finite number in {self.describe()} "
+                             f"({self.reason})")
+
+
+NU_RANGE = (0.01, 20.0)
+"""Frequencies over ``sqrt(k/M)`` (``nu1``, ``nu_x``, sweep grids): below 0.01 a forcing period is over 600
+time units (a sweep point or a shooting period costs hours), above 20 the structure is 20 times too stiff to
+couple to the liquid."""
+
+TIME_MAX = 1e7
+"""Largest time span of one run (nondimensional; ``t_end``, ``t_per``): 1.6 million periods of the structure,
+far beyond any transient; longer spans also lose the step's last digits in the clock ``t``."""
+
+DT_MIN = 1e-6
+"""Smallest RK4 step: at the engine's 2.5 million steps per second a single forcing period (≈ 7) would take
+3 s, a sweep point hours; no response of this model needs it (its frequencies are at most a few units)."""
+
+MODES_MAX = 24
+"""Most modes in one mode set (twice the largest named set): kernel generation grows with the fourth power."""
+
+MODE_INDEX_MAX = 10
+"""Largest circumferential and radial mode index: higher modes have frequencies beyond any useful step size."""
+
+BOUNDS: dict[str, Bound] = {
+    "d": Bound(1e-3, 1e5, "cm: 10 µm to 1 km"),
+    "h": Bound(1e-3, 1e5, "cm: 10 µm to 1 km"),
+    "h_over_a": Bound(0.01, 1000.0, "the depth ratio h/a: shallower is outside the potential-flow model, deeper "
+                      "changes nothing (tanh(k h/a) = 1)"),
+    "B0": Bound(0.1, 1e12, "the Bond number; inf turns surface tension off"),
+    "mu": Bound(1e-4, 100.0, "the liquid/dry mass ratio: beyond these the coupling vanishes or the structure "
+                "does"),
+    "nu1": Bound(*NU_RANGE, "the first sloshing frequency over sqrt(k/M)"),
+    "zeta": Bound(0.0, 1.0, "a modal damping ratio: 1 is critical damping"),
+    "zeta_x": Bound(0.0, 10.0, "a structural damping ratio"),
+    "E_ex": Bound(0.0, 1.0, "F/(k d): a static deflection of one diameter is far outside the model"),
+    "nu_x": Bound(*NU_RANGE, "the excitation frequency over sqrt(k/M)"),
+    "t_end": Bound(0.0, TIME_MAX, "nondimensional time", lo_open=True),
+    "dt": Bound(DT_MIN, TIME_MAX, "nondimensional time step"),
+}
+"""The admissible range of each numeric input, with its reason (``zeta`` stands for every modal ratio,
+``zeta_x`` for ``zeta_y``, ``E_ex`` for ``E_ey``, ``t_end`` for ``t_per``); docs/model.md, "Admissible inputs",
+is this table. The baffle's ``baffle_w`` is in ``[0, a)`` and ``baffle_D`` in ``[0, h]``."""
+
+
 def _check_range(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> None:
     """Raise ``ValueError`` naming ``name``, ``value`` and the allowed range unless lo (<|<=) value (<|<=) hi."""
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if ok and lo is not None:
-        ok = value > lo if lo_open else value >= lo
-    if ok and hi is not None:
-        ok = value < hi if hi_open else value <= hi
-    if not ok:
-        left = "(" if lo_open else "["
-        right = ")" if hi_open or hi is None else "]"
-        lo_s = "-inf" if lo is None else f"{lo:g}"
-        hi_s = "inf" if hi is None else f"{hi:g}"
-        raise ValueError(f"{name} = {value!r} is not allowed: it must be a finite number in {left}{lo_s}, {hi_s}{right}")
+    bound = Bound(lo, hi, "", lo_open, hi_open)
+    if not bound.contains(value):
+        raise ValueError(f"{name} = {value!r} is not allowed: it must be a finite number in {bound.describe()}")
 
 
 @dataclass(frozen=True)
@@ -92,34 +158,34 @@ class SystemParams:
     def __post_init__(self) -> None:
         object.__setattr__(self, "zeta", tuple(float(z) for z in self.zeta))
         object.__setattr__(self, "modes", tuple((int(m), int(n), str(cs)) for m, n, cs in self.modes))
-        _check_range("d", self.d, 0.0, None, lo_open=True)
-        _check_range("h", self.h, 0.0, None, lo_open=True)
-        if not (isinstance(self.B0, (int, float)) and self.B0 > 0 and not math.isnan(self.B0)):
-            raise ValueError(f"B0 = {self.B0!r} is not allowed: the Bond number must be > 0 (inf: no surface tension)")
-        _check_range("mu", self.mu, 0.0, None, lo_open=True)
-        _check_range("nu1", self.nu1, 0.0, None, lo_open=True)
+        for name in ("d", "h", "mu", "nu1", "zeta_x", "zeta_y", "E_ex", "E_ey", "nu_x"):
+            BOUNDS[{"zeta_y": "zeta_x", "E_ey": "E_ex"}.get(name, name)].check(name, getattr(self, name))
+        if not (isinstance(self.B0, (int, float)) and self.B0 == math.inf):
+            BOUNDS["B0"].check("B0", self.B0)
+        if not BOUNDS["h_over_a"].contains(self.h / self.a):
+            raise ValueError(f"h/a = {self.h / self.a:.6g} (h = {self.h!r} cm, d = {self.d!r} cm) is not allowed: it must "
+                             f"be in {BOUNDS['h_over_a'].describe()} ({BOUNDS['h_over_a'].reason})")
         if len(self.zeta) != len(self.modes):
             raise ValueError(f"zeta has {len(self.zeta)} entries but there are {len(self.modes)} modes: give one per mode")
         for i, z in enumerate(self.zeta):
-            _check_range(f"zeta{i + 1}", z, 0.0, 1.0)
-        _check_range("zeta_x", self.zeta_x, 0.0, 10.0)
-        _check_range("zeta_y", self.zeta_y, 0.0, 10.0)
+            BOUNDS["zeta"].check(f"zeta{i + 1}", z)
         a = self.d / 2
         _check_range("baffle_w", self.baffle_w, 0.0, a, hi_open=True)
         _check_range("baffle_D", self.baffle_D, 0.0, self.h)
         if self.baffle_formula not in BAFFLE_FORMULA_NAMES:
             raise ValueError(f"baffle_formula = {self.baffle_formula!r} is not allowed: use one of {BAFFLE_FORMULA_NAMES}")
-        _check_range("E_ex", self.E_ex, 0.0, 1.0)
-        _check_range("E_ey", self.E_ey, 0.0, 1.0)
-        _check_range("nu_x", self.nu_x, 0.0, 20.0, lo_open=True)
         if self.truncation not in TRUNCATION_NAMES:
             raise ValueError(f"truncation = {self.truncation!r} is not allowed: use one of {TRUNCATION_NAMES}")
         if not self.modes:
             raise ValueError("modes is empty: give at least the mode (1, 1, 'cos')")
+        if len(self.modes) > MODES_MAX:
+            raise ValueError(f"modes has {len(self.modes)} modes: at most {MODES_MAX} are allowed (each new mode set "
+                             "compiles its own kernels, minutes of work)")
         for mode in self.modes:
             m, n, cs = mode
-            if m < 0 or n < 1 or cs not in ("cos", "sin") or (m == 0 and cs == "sin"):
-                raise ValueError(f"mode {mode!r} is not allowed: need m >= 0, n >= 1, 'cos'|'sin' (no sin for m = 0)")
+            if not (0 <= m <= MODE_INDEX_MAX and 1 <= n <= MODE_INDEX_MAX) or cs not in ("cos", "sin") or (m == 0 and cs == "sin"):
+                raise ValueError(f"modes: the mode {mode!r} is not allowed: need 0 <= m <= {MODE_INDEX_MAX}, "
+                                 f"1 <= n <= {MODE_INDEX_MAX}, 'cos'|'sin' (no sin for m = 0)")
         if len(set(self.modes)) != len(self.modes):
             raise ValueError(f"modes {self.modes!r} contain a duplicate")
         if (1, 1, "cos") not in self.modes:
