@@ -165,6 +165,31 @@ _SHARED: dict[str, object] = {}
 _SHARED_LOCK = threading.Lock()
 
 
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "inproc", "ucx")
+"""The address schemes of ``dask.distributed``'s comms."""
+
+
+def check_scheduler_address(scheduler) -> None:
+    """Raise ``ValueError`` unless ``scheduler`` looks like a Dask address ``SCHEME://HOST:PORT`` (port 1–65535)."""
+    from urllib.parse import urlsplit
+
+    problem = None
+    if not isinstance(scheduler, str) or "://" not in scheduler:
+        problem = "no SCHEME://"
+    else:
+        parts = urlsplit(scheduler)
+        try:
+            port = parts.port
+        except ValueError:
+            port = -1
+        if parts.scheme not in SCHEDULER_SCHEMES:
+            problem = f"the scheme must be one of {', '.join(SCHEDULER_SCHEMES)}"
+        elif parts.scheme != "inproc" and (not parts.hostname or port is None or not 1 <= port <= 65535):
+            problem = "it needs a host and a port from 1 to 65535"
+    if problem:
+        raise ValueError(f"scheduler = {scheduler!r} is not allowed: give an address such as tcp://HOST:8786 ({problem})")
+
+
 def get_executor(executor=None, scheduler: str | None = None):
     """Return an executor: a Dask one when ``scheduler`` is given, else ``executor`` (a name of
     :data:`EXECUTORS`, an executor object, or None for :data:`DEFAULT_EXECUTOR`).
@@ -172,8 +197,7 @@ def get_executor(executor=None, scheduler: str | None = None):
     Named executors are shared per process (one process pool, one Dask client per address).
     """
     if scheduler:
-        if not isinstance(scheduler, str) or "://" not in scheduler:
-            raise ValueError(f"scheduler = {scheduler!r} is not allowed: give an address such as tcp://HOST:PORT")
+        check_scheduler_address(scheduler)
         key = "dask:" + scheduler
     elif executor is None or isinstance(executor, str):
         name = DEFAULT_EXECUTOR if executor is None else executor

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .arrays import read_only
-from .engine import AMPLITUDE_BOUND, LANE_THREADS, integrate_lanes
+from .engine import AMPLITUDE_BOUND, LANE_THREADS, RK4_STABILITY_LIMIT, STEP_MARGIN, integrate_lanes, stiffest_rate
 from .equations import build_model
 from .kernels import kernel_for, pack
 from .params import SystemParams
@@ -162,6 +162,9 @@ class PeriodMap:
         self._scaled_rows = kernel.scaled_rows
         self.lane_steps = 0
         self.dtau = TWO_PI / self.steps
+        # the lowest ν_x whose physical step dτ/ν_x is a stable RK4 step (slosh_core.engine.check_step)
+        rate, self._stiffest = stiffest_rate(model)
+        self.nu_min = rate * self.dtau / (STEP_MARGIN * RK4_STABILITY_LIMIT)
 
     # ------------------------------------------------------------------ coefficients and state scaling
     def rows(self, nu, E) -> np.ndarray:
@@ -171,6 +174,11 @@ class PeriodMap:
         E = np.full(nu.shape, float(E)) if E.ndim == 0 else np.ascontiguousarray(E.reshape(-1))
         if not nu.min() > 0 or not np.isfinite(nu.max()):
             raise ValueError(f"nu_x = {nu!r} is not allowed: it must be finite and > 0")
+        if nu.min() < self.nu_min:
+            raise ValueError(f"nu_x = {nu.min():.6g} is not allowed with steps_per_period = {self.steps}: the step "
+                             f"2π/({self.steps} nu_x) = {self.dtau / nu.min():.4g} exceeds RK4's stability limit for the "
+                             f"stiffest linear mode (mostly {self._stiffest}); use nu_x >= {self.nu_min:.4g} or more "
+                             "steps per period")
         if not E.min() >= 0 or not np.isfinite(E.max()):
             raise ValueError(f"E_ex = {E!r} is not allowed: it must be finite and >= 0")
         r = np.empty((nu.size, self._A0.size))

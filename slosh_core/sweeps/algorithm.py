@@ -64,7 +64,7 @@ from numbers import Real
 import numpy as np
 
 from ..engine import AMPLITUDE_BOUND, integrate_lanes, with_frequency
-from ..params import SystemParams
+from ..params import BOUNDS, NU_RANGE, TIME_MAX, SystemParams
 
 DIRECTIONS = ("up", "down", "both")
 ON_STOP = ("end", "restart")
@@ -104,10 +104,12 @@ class SweepSettings:
             if not (isinstance(v, Real) and not isinstance(v, bool)):
                 raise ValueError(f"{name} = {v!r} is not allowed: it must be a number")
             object.__setattr__(self, name, float(v))
-        for name in ("t_per", "dt", "amplitude_bound"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} = {v!r} is not allowed: it must be a finite number > 0")
+        if not (math.isfinite(self.t_per) and 0 < self.t_per <= TIME_MAX):
+            raise ValueError(f"t_per = {self.t_per!r} is not allowed: it must be a finite number in (0, {TIME_MAX:g}] "
+                             f"({BOUNDS['t_end'].reason})")
+        BOUNDS["dt"].check("dt", self.dt)
+        if not (math.isfinite(self.amplitude_bound) and self.amplitude_bound > 0):
+            raise ValueError(f"amplitude_bound = {self.amplitude_bound!r} is not allowed: it must be a finite number > 0")
         if self.dt > self.t_per:
             raise ValueError(f"dt = {self.dt!r} is not allowed: it must be at most t_per = {self.t_per!r}")
         ratio = self.t_per / self.dt
@@ -145,29 +147,33 @@ class SweepSettings:
 
 def frequency_grid(nu_from: float, nu_to: float, nu_step: float) -> np.ndarray:
     """Return the grid ``nu_from, nu_from + nu_step, …`` up to ``nu_to`` inclusive (values rounded to 1e-12)."""
-    for name, v in (("nu_from", nu_from), ("nu_to", nu_to), ("nu_step", nu_step)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v)):
-            raise ValueError(f"{name} = {v!r} is not allowed: it must be a finite number")
-    if not nu_step > 0:
-        raise ValueError(f"nu_step = {nu_step!r} is not allowed: it must be > 0")
-    if not nu_from > 0:
-        raise ValueError(f"nu_from = {nu_from!r} is not allowed: the excitation frequency must be > 0")
+    lo, hi = NU_RANGE
+    for name, v in (("nu_from", nu_from), ("nu_to", nu_to)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
+            raise ValueError(f"{name} = {v!r} is not allowed: it must be a finite number in [{lo:g}, {hi:g}] "
+                             "(the excitation frequency over sqrt(k/M))")
+    if not (isinstance(nu_step, (int, float)) and math.isfinite(nu_step) and nu_step > 0):
+        raise ValueError(f"nu_step = {nu_step!r} is not allowed: it must be a finite number > 0")
     if not nu_to > nu_from:
         raise ValueError(f"nu_to = {nu_to!r} is not allowed: it must be greater than nu_from = {nu_from!r}")
+    count = (nu_to - nu_from) / nu_step + 1
+    if not count <= 100_000:
+        raise ValueError(f"nu_step = {nu_step!r} gives {count:.3g} frequencies: at most 100000 are allowed")
     n = int(math.floor((nu_to - nu_from) / nu_step + 1e-9)) + 1
-    if n > 100_000:
-        raise ValueError(f"nu_step = {nu_step!r} gives {n} frequencies: at most 100000 are allowed")
     return np.round(nu_from + nu_step * np.arange(n), 12)
 
 
 def check_grid(nu_grid) -> np.ndarray:
     """Return ``nu_grid`` as a read-only float array; raise ``ValueError`` unless it is a nonempty, strictly
-    increasing sequence of frequencies in (0, 20]."""
+    increasing sequence of at most 100000 frequencies in :data:`~slosh_core.params.NU_RANGE`."""
     grid = np.array(nu_grid, dtype=float, ndmin=1)
-    if grid.ndim != 1 or grid.size == 0:
-        raise ValueError(f"nu_grid has shape {grid.shape}: give a nonempty 1-D sequence of frequencies")
-    if not np.all(np.isfinite(grid)) or np.any(grid <= 0) or np.any(grid > 20):
-        raise ValueError(f"nu_grid = {grid!r} is not allowed: every frequency must be finite and in (0, 20]")
+    if grid.ndim != 1 or grid.size == 0 or grid.size > 100_000:
+        raise ValueError(f"nu_grid has shape {grid.shape}: give a nonempty 1-D sequence of at most 100000 frequencies")
+    lo, hi = NU_RANGE
+    bad = ~np.isfinite(grid) | (grid < lo) | (grid > hi)
+    if np.any(bad):
+        raise ValueError(f"nu_grid is not allowed: its frequency {grid[np.argmax(bad)]!r} (entry {int(np.argmax(bad))}) "
+                         f"is outside [{lo:g}, {hi:g}]; every frequency must be finite and in that range")
     if np.any(np.diff(grid) <= 0):
         raise ValueError("nu_grid is not allowed: it must be strictly increasing (direction='down' reverses it)")
     grid.setflags(write=False)

@@ -21,9 +21,9 @@ from concurrent.futures import TimeoutError as FutureTimeout
 import numpy as np
 
 from ..cache import Cache, resolve_cache
-from ..engine import coefficient_matrix
+from ..engine import LANE_STEPS_PER_S, MAX_LANE_STEPS, check_budget, check_step, coefficient_matrix
 from ..equations import build_model
-from ..jobs import get_executor, run_round, split
+from ..jobs import check_scheduler_address, get_executor, run_round, split
 from ..kernels import structure_key
 from ..params import SystemParams
 from ..progress import CancelToken, as_progress, check_cancel
@@ -37,7 +37,6 @@ checks and partial cache writes."""
 WAIT_REPORT_S = 1.0
 """Seconds of waiting for another thread's or process's computation after which the wait is logged."""
 log = logging.getLogger(__name__)
-_LANE_STEPS_PER_S = 2.5e6  # one thread, measured (benchmarks/bench_engine.py); sizes the rounds only
 
 
 def _cost(lane: Lane) -> float:
@@ -103,7 +102,7 @@ class _Runner:
             return int(self.chunk)
         slots = max(1, self.workers * self.executor.threads_per_task)
         per_slot = math.ceil(len(active) / slots)
-        target = ROUND_SECONDS * _LANE_STEPS_PER_S / (per_slot * self.s.n_steps)
+        target = ROUND_SECONDS * LANE_STEPS_PER_S / (per_slot * self.s.n_steps)
         return max(1, int(target))
 
     def run(self, owned: dict[int, tuple[Lane, object]]) -> dict[int, Lane]:
@@ -197,6 +196,7 @@ def sweep_many(
     scheduler: str | None = None,
     chunk: int | None = None,
     timeout: float | None = None,
+    max_lane_steps: float = MAX_LANE_STEPS,
 ) -> list[SweepResults]:
     """Return one :class:`~slosh_core.sweeps.results.SweepResults` per parameter set: independent sweeps run
     as batched lanes.
@@ -212,6 +212,10 @@ def sweep_many(
     ``scheduler='tcp://HOST:PORT'``: a Dask cluster. ``chunk``: frequencies per round (None: about
     :data:`ROUND_SECONDS` of work); ``timeout``: seconds to wait for one round before
     :class:`~slosh_core.jobs.WorkerError`.
+
+    Before any work (``ValueError``): ``settings.dt`` must be a stable RK4 step for every parameter set
+    (:func:`~slosh_core.engine.check_step`), and the request must fit the work budget ``max_lane_steps``
+    (lanes × frequencies × steps per frequency, cached lanes included; a server passes its own setting).
     """
     params_list = list(params_list)
     if not params_list or not all(isinstance(p, SystemParams) for p in params_list):
@@ -222,6 +226,13 @@ def sweep_many(
     if chunk is not None and not (isinstance(chunk, int) and chunk >= 1):
         raise ValueError(f"chunk = {chunk!r} is not allowed: it must be a positive integer or None")
     grid = check_grid(nu_grid)
+    if scheduler:
+        check_scheduler_address(scheduler)
+    for p in dict.fromkeys(params_list):
+        check_step(p, s.dt)
+    n_lanes = len(params_list) * len(s.directions)
+    check_budget(n_lanes * len(grid) * s.n_steps, max_lane_steps,
+                 f"this sweep ({n_lanes} lane(s) × {len(grid)} frequencies × {s.n_steps} steps of dt = {s.dt:g})")
     store = resolve_cache(cache, cache_dir)
     lanes = _make_lanes(params_list, grid, s)
     counter = _Counter(len(lanes) * len(grid))
@@ -241,7 +252,7 @@ def sweep(params: SystemParams, nu_grid, settings: SweepSettings | None = None, 
     experiment-simulating sweep of ``params`` over ``nu_grid`` with ``settings``;
     :mod:`~slosh_core.sweeps.algorithm` defines the algorithm, the re-seed, the planar criterion and stop
     handling. ``options`` are the keyword-only arguments of :func:`sweep_many` (``progress``, ``cancel``,
-    ``cache``, ``cache_dir``, ``executor``, ``scheduler``, ``chunk``, ``timeout``)."""
+    ``cache``, ``cache_dir``, ``executor``, ``scheduler``, ``chunk``, ``timeout``, ``max_lane_steps``)."""
     return sweep_many([params], nu_grid, settings, **options)[0]
 
 
