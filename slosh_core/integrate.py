@@ -111,10 +111,11 @@ def initial_state(model: Model, initial=None) -> np.ndarray:
 def _validate_times(t_end: float, dt: float, t_start: float) -> None:
     """Raise ``ValueError`` unless the times are in their :data:`~slosh_core.params.BOUNDS` and ``dt`` fits in the span."""
     if not (isinstance(t_start, (int, float)) and np.isfinite(t_start) and abs(t_start) <= TIME_MAX):
-        raise ValueError(f"t_start = {t_start!r} is not allowed: it must be a finite number in [-{TIME_MAX:g}, {TIME_MAX:g}]")
+        raise ValueError(f"t_start = {t_start!r} is not allowed: it must be a finite number in "
+                         f"[-{TIME_MAX:g}, {TIME_MAX:g}]")
     if not (isinstance(t_end, (int, float)) and np.isfinite(t_end) and 0 < t_end - t_start <= TIME_MAX):
-        raise ValueError(f"t_end = {t_end!r} is not allowed: it must be a finite number in (t_start, t_start + "
-                         f"{TIME_MAX:g}] (t_start = {t_start!r}; {BOUNDS['t_end'].reason})")
+        raise ValueError(f"t_end = {t_end!r} is not allowed: it must be a finite number in ({t_start:g}, "
+                         f"{t_start + TIME_MAX:g}] ({BOUNDS['t_end'].reason}, from t_start = {t_start:g})")
     BOUNDS["dt"].check("dt", dt)
     if not dt <= (t_end - t_start):
         raise ValueError(f"dt = {dt!r} is not allowed: it must be in [{BOUNDS['dt'].lo:g}, t_end - t_start] = "

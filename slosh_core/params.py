@@ -84,9 +84,9 @@ TIME_MAX = 1e7
 """Largest time span of one run (nondimensional; ``t_end``, ``t_per``): 1.6 million periods of the structure,
 far beyond any transient; longer spans also lose the step's last digits in the clock ``t``."""
 
-DT_MIN = 1e-6
-"""Smallest RK4 step: at the engine's 2.5 million steps per second a single forcing period (≈ 7) would take
-3 s, a sweep point hours; no response of this model needs it (its frequencies are at most a few units)."""
+DT_MIN = 1e-8
+"""Smallest RK4 step: smaller steps are lost in the rounding of the clock (``t + dt == t`` once ``t`` exceeds
+about 1e8 ``dt``). The work budget (:data:`~slosh_core.engine.MAX_LANE_STEPS`) limits small steps further."""
 
 MODES_MAX = 24
 """Most modes in one mode set (twice the largest named set): kernel generation grows with the fourth power."""
@@ -183,7 +183,8 @@ class SystemParams:
                              "compiles its own kernels, minutes of work)")
         for mode in self.modes:
             m, n, cs = mode
-            if not (0 <= m <= MODE_INDEX_MAX and 1 <= n <= MODE_INDEX_MAX) or cs not in ("cos", "sin") or (m == 0 and cs == "sin"):
+            indices_ok = 0 <= m <= MODE_INDEX_MAX and 1 <= n <= MODE_INDEX_MAX
+            if not indices_ok or cs not in ("cos", "sin") or (m == 0 and cs == "sin"):
                 raise ValueError(f"modes: the mode {mode!r} is not allowed: need 0 <= m <= {MODE_INDEX_MAX}, "
                                  f"1 <= n <= {MODE_INDEX_MAX}, 'cos'|'sin' (no sin for m = 0)")
         if len(set(self.modes)) != len(self.modes):

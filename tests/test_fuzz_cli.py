@@ -174,21 +174,46 @@ ISSUE_CASES = [
     ("simulate", "--csv", str(A_DIR)),
     ("sweep", "--t-per", "1e308"), ("sweep", "--dt", "1e-7"), ("sweep", "--dt", "1e-300"), ("sweep", "--dt", "5"),
     ("sweep", "--nu-to", "1e308"), ("sweep", "--csv", str(A_DIR)), ("sweep", "--cache-dir", str(A_FILE)),
-    ("bifurcation", "--nu-from", "1e-300"), ("bifurcation-set", "--csv", str(SCRATCH / "missing" / "s.csv")),
+    ("sweep", "--nu-from", "1e-300"), ("bifurcation", "--nu-from", "1e-300"), ("bifurcation", "--nu-to", "1e308"),
+    ("bifurcation-set", "--csv", str(SCRATCH / "missing" / "s.csv")), ("simulate", "--modes", "1,1,tan"),
     ("linear", "--d", "1e308"), ("linear", "--h", "1e-300"), ("linear", "--mu", "1e308"),
 ]
-"""The issue's cases: each must exit 2 with one line naming the parameter (the flag's name)."""
+"""The issue's cases, as typed there (the command's defaults and one flag): each must exit 2 with one line
+naming the parameter (the flag's name), before any work."""
 
 
 @pytest.mark.parametrize("command, flag, value", ISSUE_CASES)
-def test_issue_cases_exit_2_naming_the_parameter(command, flag, value):
-    argv = mutate(command, [(flag, value)])
+def test_issue_cases_exit_2_naming_the_parameter(command, flag, value, tmp_path, monkeypatch):
+    monkeypatch.setenv("SLOSH_CACHE_DIR", str(tmp_path / "cache"))
+    argv = [command, flag, value]
     code, _, err = run_cli(argv)
     assert code == 2, (argv, err)
     line = err.strip()
     assert len(line.splitlines()) == 1 and "Traceback" not in line, err
     name = flag.lstrip("-").replace("-", "_")
     assert name in line or flag in line, f"the message does not name {name}: {line}"
+
+
+def test_an_unstable_step_names_dt_the_limit_and_the_frequency():
+    code, _, err = run_cli(["simulate", "--dt", "5"])
+    assert code == 2 and "dt = 5.0 is not allowed" in err and "|λ dt| <= 2.78" in err and "|λ| = 1.4" in err
+
+
+def test_a_sweep_beyond_the_budget_is_refused_at_once_and_the_flag_raises_it():
+    t0 = time.perf_counter()
+    code, _, err = run_cli(["sweep", "--dt", "1e-7", "--no-cache"])
+    assert code == 2 and "max_lane_steps = 2e+08" in err and "--max-lane-steps" in err
+    assert time.perf_counter() - t0 < 5
+    code, _, err = run_cli([*mutate("sweep", []), "--max-lane-steps", "10"])
+    assert code == 2 and "needs 30 lane-steps" in err
+    assert run_cli([*mutate("sweep", []), "--max-lane-steps", "30"])[0] == 0
+
+
+def test_a_long_history_is_refused_unless_decimated_or_allowed():
+    code, _, err = run_cli(["simulate", "--t-end", "1e7"])
+    assert code == 2 and "max_samples = 1e+06" in err and "--record-every" in err
+    assert run_cli(["simulate", "--t-end", "2000", "--max-samples", "1000"])[0] == 2
+    assert run_cli(["simulate", "--t-end", "2000", "--max-samples", "1000", "--record-every", "25"])[0] == 0
 
 
 def test_diverging_runs_exit_3_for_every_method():

@@ -13,10 +13,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import re
 import sys
+import time
+import traceback
 import warnings
 from contextlib import contextmanager
 from dataclasses import fields
+from pathlib import Path
 
 import numpy as np
 
@@ -37,7 +42,17 @@ _SKIP = {"zeta", "modes", "baffle", "y_free", "truncation", "baffle_formula"}
 
 
 class Parser(argparse.ArgumentParser):
-    """An argument parser whose usage errors are one line (``slosh CMD: error: …``) and exit status 2."""
+    """An argument parser whose usage errors are one line (``slosh CMD: error: …``) and exit status 2.
+
+    Any number, ``-inf``, ``-1e308`` and ``-nan`` included, is taken as an option's value (argparse's own
+    pattern knows only ``-1`` and ``-.5``), so that its range check can name the parameter and the range.
+    """
+
+    NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = self.NEGATIVE_NUMBER
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
@@ -57,6 +72,13 @@ def add_command(sub, name: str, func, help_: str, description: str | None = None
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.set_defaults(func=func)
     return sp
+
+
+def add_budget_flag(parser: argparse.ArgumentParser, default: float) -> None:
+    """Add ``--max-lane-steps N``: the work budget of the request (:data:`~slosh_core.engine.MAX_LANE_STEPS`)."""
+    parser.add_argument("--max-lane-steps", type=float, default=default, metavar="N",
+                        help=f"refuse a request of more than N RK4 lane-steps (default {default:g}, about 80 s of "
+                             "one core)")
 
 
 def add_param_flags(parser: argparse.ArgumentParser) -> None:
@@ -197,6 +219,60 @@ def progress_bar(args: argparse.Namespace, desc: str):
         bar.close()
 
 
+def check_output_file(flag: str, path: str | None, create_folder: bool = False) -> None:
+    """Raise ``ValueError`` (naming ``flag``) unless a file can be written at ``path`` (None: not asked for):
+    ``path`` is not a folder, and its folder is writable and exists (or, with ``create_folder``, can be
+    created). Commands call it before any work."""
+    if path is None:
+        return
+    target = Path(path)
+    if not path or target.is_dir():
+        raise ValueError(f"{flag} = {path!r} is not allowed: {'it is a folder; ' if path else ''}give a file name")
+    if create_folder:
+        _check_folder(flag, path, target.parent)
+    elif not target.parent.is_dir():
+        raise ValueError(f"{flag} = {path!r} is not allowed: its folder {str(target.parent)!r} "
+                         + ("is not a folder" if target.parent.exists() else "does not exist (create it first)"))
+    elif not os.access(target.parent, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
+        raise ValueError(f"{flag} = {path!r} is not allowed: it is not writable")
+
+
+def check_output_dir(flag: str, path: str | None) -> None:
+    """Raise ``ValueError`` (naming ``flag``) unless ``path`` is a writable folder or can be created as one (None:
+    not asked for). Commands call it before any work."""
+    if path is None:
+        return
+    if not path:
+        raise ValueError(f"{flag} = '' is not allowed: give a folder")
+    _check_folder(flag, path, Path(path))
+
+
+def _check_folder(flag: str, path: str, folder: Path) -> None:
+    """Raise ``ValueError`` unless ``folder`` (given as ``flag`` = ``path``) is, or can be made, a writable folder."""
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    if not existing.is_dir():
+        raise ValueError(f"{flag} = {path!r} is not allowed: {str(existing)!r} is a file, not a folder")
+    if not os.access(existing, os.W_OK):
+        raise ValueError(f"{flag} = {path!r} is not allowed: {str(existing)!r} is not writable")
+
+
+def log_dir() -> Path:
+    """Return the folder of the CLI's error logs: ``$SLOSH_LOG_DIR`` or ``~/.cache/slosh/logs``."""
+    return Path(os.environ.get("SLOSH_LOG_DIR") or Path.home() / ".cache" / "slosh" / "logs")
+
+
+def write_log(command: str, exc: BaseException) -> str:
+    """Write ``exc``'s traceback (with its causes) to a new log file; return where (or why it could not)."""
+    try:
+        folder = log_dir()
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / f"{command}-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.log"
+        path.write_text("".join(traceback.format_exception(exc)), encoding="utf-8")
+        return f"details in {path}"
+    except OSError as error:
+        return f"no log written: {error}"
+
+
 EXIT_STATUS: tuple[tuple[type[BaseException], int, str], ...] = (
     (IntegrationError, 3, "integration stopped: {}"),
     (ConvergenceError, 3, "{}"),
@@ -205,7 +281,9 @@ EXIT_STATUS: tuple[tuple[type[BaseException], int, str], ...] = (
     (ValueError, 2, "error: {}"),
 )
 """``(error, exit status, message)``, the first matching wins: a simulation that stops or a periodic
-response not found is 3, a failed worker 4, a bad value 2 (a usage error is 2 too, from :class:`Parser`)."""
+response not found is 3, a failed worker 4, a bad value 2 (a usage error is 2 too, from :class:`Parser`).
+Any other error is a bug: status 1. Statuses 4 and 1 write the traceback to a log (:func:`log_dir`) and
+name it on the one line."""
 
 
 def run(args: argparse.Namespace) -> int:
@@ -231,5 +309,18 @@ def run(args: argparse.Namespace) -> int:
             return args.func(args)
     except errors as exc:
         status, message = next((s, m) for error, s, m in EXIT_STATUS if isinstance(exc, error))
-        print(f"slosh {args.command}: {message.format(exc)}", file=sys.stderr)
+        line = message.format(_one_line(exc))
+        if status == 4:
+            line += f" ({write_log(args.command, exc)})"
+        print(f"slosh {args.command}: {line}", file=sys.stderr)
         return status
+    except Exception as exc:  # noqa: BLE001 - a bug: one line and a log instead of a traceback on a user's screen
+        print(f"slosh {args.command}: internal error: {type(exc).__name__}: {_one_line(exc)} "
+              f"({write_log(args.command, exc)})", file=sys.stderr)
+        return 1
+
+
+def _one_line(exc: BaseException) -> str:
+    """Return ``exc``'s message on one line (at most 500 characters)."""
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 500 else text[:497] + "..."

@@ -14,9 +14,19 @@ import numpy as np
 
 from .. import validity
 from ..coefficients import slosh_coefficients, truncation_masks
-from ..integrate import METHODS, simulate
+from ..engine import MAX_LANE_STEPS
+from ..integrate import MAX_SAMPLES, METHODS, simulate
 from ..linear import linear_frequencies
-from .common import MAX_NAMED_MODES, add_command, describe_validity, emit, fmt, params_from_args
+from .common import (
+    MAX_NAMED_MODES,
+    add_budget_flag,
+    add_command,
+    check_output_file,
+    describe_validity,
+    emit,
+    fmt,
+    params_from_args,
+)
 
 _COORDINATE_FLAGS = ("X", "Y", *(f"q{i}" for i in range(1, MAX_NAMED_MODES + 1)))
 
@@ -63,8 +73,10 @@ def _initial_from_args(args) -> dict[str, float]:
 
 def cmd_simulate(args) -> int:
     """Run one time history; print the tail maxima; optionally write the history as CSV."""
+    check_output_file("--csv", args.csv)
     p = params_from_args(args)
-    res = simulate(p, t_end=args.t_end, dt=args.dt, initial=_initial_from_args(args), method=args.method)
+    res = simulate(p, t_end=args.t_end, dt=args.dt, initial=_initial_from_args(args), method=args.method,
+                   record_every=args.record_every, max_samples=args.max_samples, max_lane_steps=args.max_lane_steps)
     tail = res.tail_max()
     if args.csv:
         with open(args.csv, "w", newline="") as fh:
@@ -132,6 +144,10 @@ def register(sub) -> None:
     sp.add_argument("--method", choices=list(METHODS), default="rk4",
                     help="; ".join(f"{name}: {m.description}" for name, m in METHODS.items()))
     sp.add_argument("--csv", default=None, metavar="FILE", help="write the time history to FILE")
+    sp.add_argument("--record-every", type=int, default=1, metavar="K", help="keep every K-th step (default 1)")
+    sp.add_argument("--max-samples", type=float, default=MAX_SAMPLES, metavar="N",
+                    help=f"refuse a history of more than N samples (default {MAX_SAMPLES:g}, about 250 MB)")
+    add_budget_flag(sp, MAX_LANE_STEPS)
     g = sp.add_argument_group("initial conditions (default: rest)")
     for name in _COORDINATE_FLAGS:
         g.add_argument(f"--{name}", dest=f"init_{name}", type=float, default=None, metavar="X", help=f"initial {name}")

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import sys
 
-from .common import add_command, emit
+from .common import add_command, check_output_dir, check_output_file, emit
 
 
 def cmd_reproduce(args) -> int:
     """Regenerate the paper's figures and the comparison report into ``--out``."""
     from ..reproduce import reproduce
 
+    check_output_dir("--out", args.out)
+    check_output_file("--report", args.report, create_folder=True)
     def progress(done, total, message):
         if not args.json:
             print(f"[{done}/{total}] {message}", file=sys.stderr)

@@ -14,13 +14,21 @@ import math
 import numpy as np
 
 from .. import validity
+from ..params import BOUNDS
 from ..sweeps.results import radius_key
-from .common import add_command, describe_validity, emit, params_from_args, progress_bar
+from .common import add_command, check_output_file, describe_validity, emit, params_from_args, progress_bar
 
 
 def _fmt_mu(mu) -> str:
     """Return Floquet multipliers as ``re+im i (|modulus|)``, comma-separated."""
     return ", ".join(f"{z.real:+.5f}{z.imag:+.5f}i (|{abs(z):.5f}|)" for z in mu)
+
+
+def _check_frequencies(args) -> None:
+    """Raise ``ValueError`` unless ``--nu-from`` and ``--nu-to`` (when given) are admissible excitation frequencies."""
+    for name in ("nu_from", "nu_to"):
+        if getattr(args, name) is not None:
+            BOUNDS["nu_x"].check(name, getattr(args, name))
 
 
 def cmd_periodic(args) -> int:
@@ -55,6 +63,7 @@ def cmd_bifurcation(args) -> int:
     """Continue the planar response over ``[--nu-from, --nu-to]``; print special points and unstable intervals."""
     from ..bifurcation import bifurcation_points
 
+    _check_frequencies(args)
     p = params_from_args(args)
     with progress_bar(args, "bifurcation") as bar:
         d = bifurcation_points(p, args.nu_from, args.nu_to, progress=bar, swirl=not args.no_swirl,
@@ -90,6 +99,8 @@ def cmd_bifurcation_set(args) -> int:
     """Boundary of the unstable planar response in (nu_x, E_ex) for ``--n`` values of E_ex, and E_min."""
     from ..bifurcation import BifurcationSetOptions, bifurcation_set
 
+    check_output_file("--csv", args.csv)
+    _check_frequencies(args)
     p = params_from_args(args)
     options = BifurcationSetOptions(args.E_from, args.E_to, args.n, nu_from=args.nu_from, nu_to=args.nu_to,
                                     steps_per_period=args.steps_per_period)

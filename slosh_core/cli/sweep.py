@@ -15,7 +15,16 @@ import csv
 import sys
 
 from .. import validity
-from .common import add_command, emit, fmt, params_from_args, progress_bar
+from .common import (
+    add_budget_flag,
+    add_command,
+    check_output_dir,
+    check_output_file,
+    emit,
+    fmt,
+    params_from_args,
+    progress_bar,
+)
 
 VALIDITY_COLUMNS = ("wall_wave_over_a_bound", "slope_bound", "validity")
 """CSV columns of each row's validity: upper bounds from its tail maxima (slosh_core.validity.of_sweep)."""
@@ -34,8 +43,13 @@ def _table(rows: dict[str, list[dict]], columns: list[str]) -> str:
 
 def cmd_sweep(args) -> int:
     """Run an experiment-simulating sweep and print/write its rows."""
+    from ..jobs import check_scheduler_address
     from ..sweeps import SweepSettings, frequency_grid, sweep
 
+    check_output_file("--csv", args.csv)
+    check_output_dir("--cache-dir", args.cache_dir)
+    if args.scheduler is not None:
+        check_scheduler_address(args.scheduler)
     p = params_from_args(args)
     grid = frequency_grid(args.nu_from, args.nu_to, args.nu_step)
     settings = SweepSettings(t_per=args.t_per, dt=args.dt, seed=args.seed, tail_fraction=args.tail_fraction,
@@ -44,7 +58,7 @@ def cmd_sweep(args) -> int:
     try:
         with progress_bar(args, "sweep") as bar:
             res = sweep(p, grid, settings, progress=bar, cache=cache, cache_dir=args.cache_dir,
-                        scheduler=args.scheduler, executor=args.executor)
+                        scheduler=args.scheduler, executor=args.executor, max_lane_steps=args.max_lane_steps)
     except KeyboardInterrupt:
         print("slosh sweep: interrupted; finished frequencies are kept in the cache", file=sys.stderr)
         return 130
@@ -87,6 +101,7 @@ def cmd_bench(args) -> int:
 
 def register(sub) -> None:
     """Add ``sweep`` and ``bench`` to the subparsers ``sub``."""
+    from ..engine import MAX_LANE_STEPS
     from ..jobs import EXECUTORS
     from ..paper import FIG11_NU, FIG11_SETTINGS
     from ..sweeps import DIRECTIONS, ON_STOP, PHASES
@@ -113,5 +128,6 @@ def register(sub) -> None:
     g.add_argument("--no-cache", action="store_true", help="neither read nor write the result cache")
     g.add_argument("--scheduler", default=None, metavar="ADDR", help="run on a Dask cluster, e.g. tcp://HOST:8786")
     g.add_argument("--executor", choices=EXECUTORS, default=None, help="local executor (threads)")
+    add_budget_flag(g, MAX_LANE_STEPS)
     sp = add_command(sub, "bench", cmd_bench, "engine and sweep benchmarks (RK4 speed, ratios, Fig. 11 set, warm-up)")
     sp.add_argument("--quick", action="store_true", help="shorter runs (less accurate figures)")
