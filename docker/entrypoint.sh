@@ -3,7 +3,13 @@
 # (exec, so that panel gets SIGTERM from `docker stop` and its exit status is the container's).
 #
 #   SLOSH_PORT=5006                port to listen on
-#   SLOSH_ADDRESS=0.0.0.0          address to listen on
+#   SLOSH_ADDRESS=127.0.0.1        address to listen on (the image sets 0.0.0.0: Docker's port publishing
+#                                  needs it; where the port is published is SLOSH_BIND's business)
+#   SLOSH_BIND=                    the host address Docker publishes the port on (docker-compose.yml passes
+#                                  it; default 127.0.0.1 there). Empty: SLOSH_ADDRESS is what is exposed
+#   SLOSH_ALLOW_NO_AUTH=           1: serve without a login on a non-loopback address. Without it the
+#                                  entry point refuses to expose an unauthenticated dashboard (no
+#                                  SLOSH_BASIC_AUTH, no PANEL_OAUTH_PROVIDER) beyond this host
 #   SLOSH_ALLOW_WS_ORIGIN=         comma list of HOST[:PORT] the page may be loaded from (one
 #                                  --allow-websocket-origin each); empty: Bokeh's default, localhost:PORT only
 #   SLOSH_NUM_PROCS=1              worker processes (0: one per CPU); >1 has no session affinity, see README
@@ -31,7 +37,7 @@ if [[ $# -gt 0 && $1 != -* ]]; then
 fi
 
 port=${SLOSH_PORT:-5006}
-address=${SLOSH_ADDRESS:-0.0.0.0}
+address=${SLOSH_ADDRESS:-127.0.0.1}
 num_procs=${SLOSH_NUM_PROCS:-1}
 num_threads=${SLOSH_NUM_THREADS:-}
 cache_dir=${SLOSH_CACHE_DIR:-./cache}
@@ -64,6 +70,16 @@ if [[ -n $basic_auth || -n ${PANEL_OAUTH_PROVIDER:-} ]]; then
     [[ -n ${PANEL_COOKIE_SECRET:-} ]] ||
         die "PANEL_COOKIE_SECRET is empty: logins need a secret to sign cookies (e.g. \`panel secret\`)"
 fi
+[[ -z ${SLOSH_ALLOW_NO_AUTH:-} || $SLOSH_ALLOW_NO_AUTH == 1 ]] ||
+    die "SLOSH_ALLOW_NO_AUTH=$SLOSH_ALLOW_NO_AUTH: must be empty or 1"
+# Who can reach the dashboard: the host address Docker publishes on (SLOSH_BIND), else where panel listens.
+exposed=${SLOSH_BIND:-$address}
+if [[ -z $basic_auth && -z ${PANEL_OAUTH_PROVIDER:-} && ${SLOSH_ALLOW_NO_AUTH:-} != 1 ]] &&
+    ! [[ $exposed =~ ^(127\.[0-9]+\.[0-9]+\.[0-9]+|::1|\[::1\]|localhost)$ ]]; then
+    die "refusing to serve without a login on $exposed (not a loopback address): set SLOSH_BASIC_AUTH (or" \
+        "PANEL_OAUTH_PROVIDER) and PANEL_COOKIE_SECRET, publish on 127.0.0.1 (SLOSH_BIND), or set SLOSH_ALLOW_NO_AUTH=1"
+fi
+
 if [[ -n $basic_auth ]]; then
     # Panel takes any value that is not an existing file as the password: a mistyped path must not become one.
     if [[ $basic_auth == */* || $basic_auth == *.json ]]; then

@@ -163,8 +163,8 @@ class PeriodMap:
         self.lane_steps = 0
         self.dtau = TWO_PI / self.steps
         # the lowest ν_x whose physical step dτ/ν_x is a stable RK4 step (slosh_core.engine.check_step)
-        rate, self._stiffest = stiffest_rate(model)
-        self.nu_min = rate * self.dtau / (STEP_MARGIN * RK4_STABILITY_LIMIT)
+        self._rate, self._stiffest = stiffest_rate(model)
+        self.nu_min = self._rate * self.dtau / (STEP_MARGIN * RK4_STABILITY_LIMIT)
 
     # ------------------------------------------------------------------ coefficients and state scaling
     def rows(self, nu, E) -> np.ndarray:
@@ -176,8 +176,9 @@ class PeriodMap:
             raise ValueError(f"nu_x = {nu!r} is not allowed: it must be finite and > 0")
         if nu.min() < self.nu_min:
             raise ValueError(f"nu_x = {nu.min():.6g} is not allowed with steps_per_period = {self.steps}: the step "
-                             f"2π/({self.steps} nu_x) = {self.dtau / nu.min():.4g} exceeds RK4's stability limit for the "
-                             f"stiffest linear mode (mostly {self._stiffest}); use nu_x >= {self.nu_min:.4g} or more "
+                             f"2π/({self.steps} nu_x) = {self.dtau / nu.min():.4g} exceeds RK4's stability limit "
+                             f"{STEP_MARGIN:g} × {RK4_STABILITY_LIMIT}/|λ| for the stiffest linear frequency of this model, "
+                             f"|λ| = {self._rate:.4g} (mostly {self._stiffest}); use nu_x >= {self.nu_min:.4g} or more "
                              "steps per period")
         if not E.min() >= 0 or not np.isfinite(E.max()):
             raise ValueError(f"E_ex = {E!r} is not allowed: it must be finite and >= 0")
