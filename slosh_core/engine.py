@@ -30,9 +30,13 @@ STEP_MARGIN = 0.9
 """Fraction of :data:`RK4_STABILITY_LIMIT` a step may use: the nonlinear terms stiffen the response a little
 beyond the linear frequencies (measured: the default steps, dt 0.1 and 0.5, use 0.14 and 0.7 of it)."""
 
+STIFFNESS_SOURCES = "it grows with nu1, B0's surface tension, the mode set and the damping ratios zeta_x, zeta_y, zetaN"
+"""What sets the stiffest linear frequency, for the messages of a step that is too large."""
+
 MAX_LANE_STEPS = 200_000_000
 """Default work budget of one request, in lane-steps (one compiled RK4 step of one lane): about 80 s of one
-core at the measured 2.5 million lane-steps per second (40 s on the engine's two threads). The paper's
+idle core at the measured 2.5 million lane-steps per second (40 s on the engine's two threads; on a loaded
+machine, measured 1 million per second, 200 s). The paper's
 largest computation (the damping-osmosis sweeps of ``slosh reproduce``) needs 3.9e7. The CLI raises it
 with ``--max-lane-steps``; a server passes its own setting."""
 
@@ -89,8 +93,8 @@ def check_step(params: SystemParams, dt: float, name: str = "dt") -> None:
     limit = STEP_MARGIN * RK4_STABILITY_LIMIT / rate
     if not dt <= limit:
         raise ValueError(f"{name} = {dt!r} is not allowed: RK4 is stable for |λ dt| <= {RK4_STABILITY_LIMIT} and the "
-                         f"stiffest linear frequency of this model is |λ| = {rate:.4g} (mostly {coordinate}), so with a "
-                         f"margin of {STEP_MARGIN:g} the step must be at most {limit:.4g}")
+                         f"stiffest linear frequency of this model is |λ| = {rate:.4g} (mostly {coordinate}; "
+                         f"{STIFFNESS_SOURCES}), so with a margin of {STEP_MARGIN:g} the step must be at most {limit:.4g}")
 
 
 def check_budget(lane_steps: float, max_lane_steps: float, what: str) -> None:

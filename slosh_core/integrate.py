@@ -96,6 +96,9 @@ def initial_state(model: Model, initial=None) -> np.ndarray:
     if isinstance(initial, dict):
         for key, value in initial.items():
             name, offset = (key[1:], n) if key.startswith("d") and key[1:] in model.dof_names else (key, 0)
+            if name not in model.dof_names:
+                raise ValueError(f"initial condition {key} = {value!r} is not allowed: this model's coordinates are "
+                                 f"{', '.join(model.dof_names)} (and their velocities d{model.dof_names[0]} …)")
             if not np.isfinite(value):
                 raise ValueError(f"initial condition {key} = {value!r} is not finite")
             y0[model.index(name) + offset] = float(value)
@@ -337,8 +340,9 @@ def simulate(
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r} is not allowed: use one of {ENGINES}")
     _validate_times(t_end, dt, t_start)
-    if not (isinstance(record_every, (int, np.integer)) and record_every >= 1):
-        raise ValueError(f"record_every = {record_every!r} is not allowed: it must be a positive integer")
+    if not (isinstance(record_every, (int, np.integer)) and 1 <= record_every <= max(1, round((t_end - t_start) / dt))):
+        raise ValueError(f"record_every = {record_every!r} is not allowed: it must be an integer from 1 to the number "
+                         f"of steps, {max(1, round((t_end - t_start) / dt))}")
     model = build_model(params)
     y0 = initial_state(model, initial)
     _check_initial(model, y0)

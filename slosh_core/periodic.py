@@ -36,7 +36,15 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .arrays import read_only
-from .engine import AMPLITUDE_BOUND, LANE_THREADS, RK4_STABILITY_LIMIT, STEP_MARGIN, integrate_lanes, stiffest_rate
+from .engine import (
+    AMPLITUDE_BOUND,
+    LANE_THREADS,
+    RK4_STABILITY_LIMIT,
+    STEP_MARGIN,
+    STIFFNESS_SOURCES,
+    integrate_lanes,
+    stiffest_rate,
+)
 from .equations import build_model
 from .kernels import kernel_for, pack
 from .params import SystemParams
@@ -172,13 +180,16 @@ class PeriodMap:
         nu = np.ascontiguousarray(np.asarray(nu, dtype=float).reshape(-1))
         E = np.asarray(E, dtype=float)
         E = np.full(nu.shape, float(E)) if E.ndim == 0 else np.ascontiguousarray(E.reshape(-1))
+        if nu.size == 0:
+            return np.empty((0, self._A0.size))
         if not nu.min() > 0 or not np.isfinite(nu.max()):
             raise ValueError(f"nu_x = {nu!r} is not allowed: it must be finite and > 0")
         if nu.min() < self.nu_min:
             raise ValueError(f"nu_x = {nu.min():.6g} is not allowed with steps_per_period = {self.steps}: the step "
                              f"2π/({self.steps} nu_x) = {self.dtau / nu.min():.4g} exceeds RK4's stability limit "
                              f"{STEP_MARGIN:g} × {RK4_STABILITY_LIMIT}/|λ| for the stiffest linear frequency of this model, "
-                             f"|λ| = {self._rate:.4g} (mostly {self._stiffest}); use nu_x >= {self.nu_min:.4g} or more "
+                             f"|λ| = {self._rate:.4g} (mostly {self._stiffest}; "
+                             f"{STIFFNESS_SOURCES}); use nu_x >= {self.nu_min:.4g} or more "
                              "steps per period")
         if not E.min() >= 0 or not np.isfinite(E.max()):
             raise ValueError(f"E_ex = {E!r} is not allowed: it must be finite and >= 0")
