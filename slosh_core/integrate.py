@@ -97,7 +97,8 @@ def initial_state(model: Model, initial=None) -> np.ndarray:
         for key, value in initial.items():
             name, offset = (key[1:], n) if key.startswith("d") and key[1:] in model.dof_names else (key, 0)
             if name not in model.dof_names:
-                raise ValueError(f"initial condition {key} = {value!r} is not allowed: this model's coordinates are "
+                raise ValueError(f"initial condition {key} = {value!r} is not allowed: unknown coordinate {name!r}; "
+                                 f"this model's coordinates are "
                                  f"{', '.join(model.dof_names)} (and their velocities d{model.dof_names[0]} …)")
             if not np.isfinite(value):
                 raise ValueError(f"initial condition {key} = {value!r} is not finite")
