@@ -17,7 +17,7 @@
 x-dask-tls: &dask-tls
   # Dask's own configuration (dask.config reads DASK_* variables): TLS on every connection, both sides
   # authenticated by the cluster's CA.
-  DASK_DISTRIBUTED__COMM__REQUIRE_ENCRYPTION: "true"
+  DASK_DISTRIBUTED__COMM__REQUIRE_ENCRYPTION: "True"
   DASK_DISTRIBUTED__COMM__TLS__CA_FILE: /run/dask-certs/ca.pem
   DASK_DISTRIBUTED__COMM__TLS__SCHEDULER__CERT: /run/dask-certs/cluster.pem
   DASK_DISTRIBUTED__COMM__TLS__SCHEDULER__KEY: /run/dask-certs/cluster-key.pem

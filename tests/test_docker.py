@@ -170,7 +170,7 @@ def test_compose_publishes_on_loopback_and_runs_dask_over_tls():
     assert scheduler[scheduler.index("--protocol") + 1] == "tls"
     for name, service in services.items():
         env = service["environment"]
-        assert env["DASK_DISTRIBUTED__COMM__REQUIRE_ENCRYPTION"] == "true", name
+        assert env["DASK_DISTRIBUTED__COMM__REQUIRE_ENCRYPTION"] == "True", name
         mounted = {v.split(":")[1]: v for v in service["volumes"]}
         assert mounted["/run/dask-certs"].endswith(":ro"), name
         for key in ("CA_FILE", "SCHEDULER__CERT", "SCHEDULER__KEY", "WORKER__CERT", "WORKER__KEY", "CLIENT__CERT",
