@@ -28,7 +28,8 @@ eigenvalue ``λ dt``: 2.78 covers both, so every lightly or heavily damped linea
 
 STEP_MARGIN = 0.9
 """Fraction of :data:`RK4_STABILITY_LIMIT` a step may use: the nonlinear terms stiffen the response a little
-beyond the linear frequencies (measured: the default steps, dt 0.1 and 0.5, use 0.14 and 0.7 of it)."""
+beyond the linear frequencies (the paper's steps, dt 0.1 and 0.5, use 0.05 and 0.25 of the limit for System A's
+five modes, 0.08 and 0.41 for its 8-mode set)."""
 
 STIFFNESS_SOURCES = "it grows with nu1, B0's surface tension, the mode set and the damping ratios zeta_x, zeta_y, zetaN"
 """What sets the stiffest linear frequency, for the messages of a step that is too large."""
