@@ -358,7 +358,7 @@ def simulate(
     if not samples <= max_samples:
         raise ValueError(f"t_end - t_start = {span:g} with dt = {dt:g} and record_every = {record_every} keeps "
                          f"{samples:.4g} samples: at most max_samples = {max_samples:g} are allowed (about "
-                         f"{max_samples * 250 / 1e6:.0f} MB); raise it (slosh simulate --max-samples) or keep every "
+                         f"{max_samples * 250 / 1e6:.3g} MB); raise it (slosh simulate --max-samples) or keep every "
                          "k-th step (--record-every)")
     work = span * DOP853_COST_PER_TIME if not entry.fixed_step else span / dt * (NUMPY_STEP_COST if used == "numpy" else 1)
     check_budget(work, max_lane_steps, f"this {method} run ({used} engine, t_end - t_start = {span:g}, dt = {dt:g})")

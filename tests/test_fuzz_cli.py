@@ -160,7 +160,7 @@ def hostile_argv(draw) -> list[str]:
     return mutate(command, [(f, draw(st.sampled_from(flags[f]))) for f in chosen])
 
 
-@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=200, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(hostile_argv())
 def test_fuzzed_flags_keep_the_contract(argv):
     assert violation(argv) is None, argv
@@ -221,6 +221,35 @@ def test_diverging_runs_exit_3_for_every_method():
         code, _, err = run_cli(["simulate", "--E-ex", "0.5", "--nu-x", "0.9", "--t-end", "200", "--dt", "0.1",
                                 "--method", method])
         assert code == 3 and len(err.strip().splitlines()) == 1, (method, err)
+
+
+def test_a_failed_worker_exits_4_with_one_line_naming_its_log(tmp_path, monkeypatch):
+    from slosh_core.jobs import WorkerError
+    from slosh_core.sweeps import runner
+
+    def dead_worker(*args, **kwargs):
+        try:
+            raise ZeroDivisionError("in the worker")
+        except ZeroDivisionError as exc:
+            raise WorkerError("advance_lanes failed in a Dask worker of tcp://x:1: ZeroDivisionError") from exc
+
+    monkeypatch.setenv("SLOSH_LOG_DIR", str(tmp_path / "logs"))
+    monkeypatch.setattr(runner, "run_round", dead_worker)
+    code, _, err = run_cli(mutate("sweep", []))
+    assert code == 4 and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    (log,) = (tmp_path / "logs").iterdir()
+    assert f"details in {log}" in err
+    assert "ZeroDivisionError: in the worker" in log.read_text() and "Traceback" in log.read_text()
+
+
+def test_a_bug_exits_1_with_one_line_naming_its_log(tmp_path, monkeypatch):
+    from slosh_core.cli import model
+
+    monkeypatch.setenv("SLOSH_LOG_DIR", str(tmp_path / "logs"))
+    monkeypatch.setattr(model, "linear_frequencies", lambda p: {}["nu"])
+    code, _, err = run_cli(["linear"])
+    assert code == 1 and err.startswith("slosh linear: internal error: KeyError") and "details in" in err
+    assert len(err.strip().splitlines()) == 1
 
 
 def census() -> int:

@@ -57,3 +57,33 @@ def test_round_trip_dict():
 def test_unknown_preset():
     with pytest.raises(ValueError, match="preset"):
         preset("C")
+
+
+@pytest.mark.parametrize("changes, fragment", [
+    ({"d": 1e308}, r"d = 1e\+308 is not allowed: it must be a finite number in \[0.001, 100000\]"),
+    ({"h": 1e-300}, r"h = 1e-300 is not allowed: .*\[0.001, 100000\]"),
+    ({"h": 0.005, "d": 3.1}, r"h/a = 0.00322581 .* \[0.01, 1000\]"),
+    ({"mu": 1e308}, r"mu = 1e\+308 .*\[0.0001, 100\]"),
+    ({"nu1": 1e308}, r"nu1 = 1e\+308 .*\[0.01, 20\]"),
+    ({"nu1": 1e-300}, r"nu1 = 1e-300"),
+    ({"nu_x": 1e-300}, r"nu_x = 1e-300 .*\[0.01, 20\]"),
+    ({"B0": 1e-300}, r"B0 = 1e-300 .*\[0.1, 1e\+12\]"),
+    ({"B0": float("nan")}, r"B0 = nan"),
+    ({"modes": tuple((1, n, "cos") for n in range(1, 11)) + tuple((1, n, "sin") for n in range(1, 11))
+      + ((0, 1, "cos"), (0, 2, "cos"), (0, 3, "cos"), (0, 4, "cos"), (0, 5, "cos")), "zeta": (0.03,) * 25},
+     "at most 24"),
+    ({"modes": ((1, 1, "cos"), (99, 1, "cos")), "zeta": (0.03, 0.03)}, r"m <= 10"),
+])
+def test_physical_bounds_name_parameter_value_and_range(changes, fragment):
+    """Issue 16: 1e308 or 1e-300 used to overflow in the coefficients, or pass with RuntimeWarnings."""
+    with pytest.raises(ValueError, match=fragment):
+        preset("A").replace(**changes)
+
+
+def test_every_bound_has_a_reason_and_the_presets_are_inside():
+    from slosh_core.params import BOUNDS, PRESETS
+
+    assert all(b.reason for b in BOUNDS.values())
+    for p in PRESETS.values():
+        assert BOUNDS["h_over_a"].contains(p.h_over_a) and BOUNDS["mu"].contains(p.mu)
+    assert preset("A", B0=math.inf).B0 == math.inf, "inf still turns surface tension off"
