@@ -13,6 +13,7 @@ def cmd_reproduce(args) -> int:
 
     check_output_dir("--out", args.out)
     check_output_file("--report", args.report, create_folder=True)
+
     def progress(done, total, message):
         if not args.json:
             print(f"[{done}/{total}] {message}", file=sys.stderr)

@@ -147,11 +147,8 @@ class SweepSettings:
 
 def frequency_grid(nu_from: float, nu_to: float, nu_step: float) -> np.ndarray:
     """Return the grid ``nu_from, nu_from + nu_step, …`` up to ``nu_to`` inclusive (values rounded to 1e-12)."""
-    lo, hi = NU_RANGE
-    for name, v in (("nu_from", nu_from), ("nu_to", nu_to)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
-            raise ValueError(f"{name} = {v!r} is not allowed: it must be a finite number in [{lo:g}, {hi:g}] "
-                             "(the excitation frequency over sqrt(k/M))")
+    BOUNDS["nu_x"].check("nu_from", nu_from)
+    BOUNDS["nu_x"].check("nu_to", nu_to)
     if not (isinstance(nu_step, (int, float)) and math.isfinite(nu_step) and nu_step > 0):
         raise ValueError(f"nu_step = {nu_step!r} is not allowed: it must be a finite number > 0")
     if not nu_to > nu_from:
@@ -172,7 +169,7 @@ def check_grid(nu_grid) -> np.ndarray:
     lo, hi = NU_RANGE
     bad = ~np.isfinite(grid) | (grid < lo) | (grid > hi)
     if np.any(bad):
-        raise ValueError(f"nu_grid is not allowed: its frequency {grid[np.argmax(bad)]!r} (entry {int(np.argmax(bad))}) "
+        raise ValueError(f"nu_grid is not allowed: its frequency {float(grid[np.argmax(bad)])!r} (entry {int(np.argmax(bad))}) "
                          f"is outside [{lo:g}, {hi:g}]; every frequency must be finite and in that range")
     if np.any(np.diff(grid) <= 0):
         raise ValueError("nu_grid is not allowed: it must be strictly increasing (direction='down' reverses it)")
