@@ -169,8 +169,9 @@ def check_grid(nu_grid) -> np.ndarray:
     lo, hi = NU_RANGE
     bad = ~np.isfinite(grid) | (grid < lo) | (grid > hi)
     if np.any(bad):
-        raise ValueError(f"nu_grid is not allowed: its frequency {float(grid[np.argmax(bad)])!r} (entry {int(np.argmax(bad))}) "
-                         f"is outside [{lo:g}, {hi:g}]; every frequency must be finite and in that range")
+        k = int(np.argmax(bad))
+        raise ValueError(f"nu_grid is not allowed: its frequency {float(grid[k])!r} (entry {k}) is outside "
+                         f" [{lo:g}, {hi:g}]; every frequency must be finite and in that range")
     if np.any(np.diff(grid) <= 0):
         raise ValueError("nu_grid is not allowed: it must be strictly increasing (direction='down' reverses it)")
     grid.setflags(write=False)
