@@ -171,7 +171,7 @@ def check_grid(nu_grid) -> np.ndarray:
     if np.any(bad):
         k = int(np.argmax(bad))
         raise ValueError(f"nu_grid is not allowed: its frequency {float(grid[k])!r} (entry {k}) is outside "
-                         f" [{lo:g}, {hi:g}]; every frequency must be finite and in that range")
+                         f"[{lo:g}, {hi:g}]; every frequency must be finite and in that range")
     if np.any(np.diff(grid) <= 0):
         raise ValueError("nu_grid is not allowed: it must be strictly increasing (direction='down' reverses it)")
     grid.setflags(write=False)
