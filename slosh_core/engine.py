@@ -105,7 +105,8 @@ def check_budget(lane_steps: float, max_lane_steps: float, what: str) -> None:
     if not lane_steps <= max_lane_steps:
         raise ValueError(f"{what} needs {lane_steps:.3g} lane-steps (about {lane_steps / LANE_STEPS_PER_S:.3g} s of one "
                          f"core): the budget is max_lane_steps = {max_lane_steps:.3g} per request; raise it "
-                         "(slosh --max-lane-steps), or use a larger step, a shorter time or fewer frequencies")
+                         "(--max-lane-steps N on the command line), or use a larger step, a shorter time or fewer "
+                         "frequencies")
 
 
 def coefficient_matrix(params: Sequence[SystemParams]) -> np.ndarray:
