@@ -80,7 +80,8 @@ class Cluster:
         for i in range(n):
             self.workers.append(self._start(f"worker{i}", ["worker", self.address, "--nthreads", "1", "--no-nanny",
                                                            "--no-dashboard", "--name", f"w{i}",
-                                                           "--death-timeout", "30"]))
+                                                           "--death-timeout", "30",
+                                                           "--local-directory", str(self.tmp / f"w{i}")]))
 
     def wait_for_workers(self, client, n: int, timeout: float = 60.0) -> None:
         try:

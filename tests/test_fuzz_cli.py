@@ -14,8 +14,10 @@ every value of its kind, and prints how many inputs broke the contract.
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import io
+import shutil
 import sys
 import tempfile
 import time
@@ -28,6 +30,7 @@ from hypothesis import strategies as st
 from slosh_core.cli import build_parser, main
 
 SCRATCH = Path(tempfile.mkdtemp(prefix="slosh-fuzz-"))
+atexit.register(shutil.rmtree, SCRATCH, ignore_errors=True)
 A_FILE = SCRATCH / "a-file"
 A_FILE.write_text("not a directory\n")
 A_DIR = SCRATCH / "a-dir"
