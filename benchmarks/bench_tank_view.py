@@ -13,7 +13,9 @@ Server side, in this process:
 - the page's first build: from a session's websocket to its document (the page built and sent), as
   benchmarks/load_sessions.py measures it, with and without the tank view.
 In the browser (``panel serve app`` on 127.0.0.1, Debian's chromium, 1400 × 900):
-- the live animation: frames drawn per second (the renderer's counter) and repaints of the 3D figure per second;
+- the live animation: frames drawn per second (the renderer's counter), the repaints per second of each of the three
+  figures (3D, top view, unrolled wall; BokehJS's ``repainted`` signal), the milliseconds the renderer spends forming
+  a frame and each figure's paint takes, and the browser's animation frames per second;
 - the slider-to-plot time (a key press on the ν_x slider until the time history's data changed, as in
   tests/ui/test_dashboard.py) with the tank view open and closed;
 - the page's first build as the browser sees it: BokehJS's "document idle at N ms", with and without the tank view
@@ -163,9 +165,20 @@ HISTORY = f"{MODELS}.find(m => m.type == 'ColumnDataSource' && m.data.t !== unde
 HISTORY_TAIL = f"(n) => Array.from(({HISTORY}).data.q1).slice(-n)"
 HISTORY_CHANGED = f"""(before) => {{ const now = Array.from(({HISTORY}).data.q1).slice(-before.length);
     return now.length == before.length && now.some((v, i) => v != before[i]) }}"""
-COUNT_REPAINTS = f"""() => {{ const fig = {MODELS}.find(m => m.type == 'Figure' && m.js_event_callbacks.pan !== undefined);
-    const view = Bokeh.index.find_one(fig); window.tank_repaints = 0;
-    view.repainted.connect(() => window.tank_repaints++) }}"""
+FIGURES = ("tank-3d", "tank-top", "tank-wall")  # app/views/tank.py, FIGURES
+COUNT_REPAINTS = f"""(names) => {{ window.tank_counts = {{}}; window.tank_paint_ms = {{}};
+    for (const name of names) {{
+        const view = Bokeh.index.find_one({MODELS}.find(m => m.type == 'Figure' && m.name == name));
+        window.tank_counts[name] = 0; window.tank_paint_ms[name] = 0;
+        view.repainted.connect(() => window.tank_counts[name]++);
+        const paint = view._actual_paint.bind(view);
+        view._actual_paint = () => {{
+            const t0 = performance.now(); paint(); window.tank_paint_ms[name] += performance.now() - t0 }};
+    }}
+    window.tank_ticks = 0; const tick = () => {{ window.tank_ticks++; requestAnimationFrame(tick) }}; tick();
+    window.tank_draw_ms0 = {STATE}.draw_ms ?? 0 }}"""
+COUNTED = f"""() => ({{counts: window.tank_counts, paint_ms: window.tank_paint_ms, ticks: window.tank_ticks,
+    draw_ms: ({STATE}.draw_ms ?? 0) - window.tank_draw_ms0}})"""
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
@@ -194,18 +207,24 @@ def slider_latency(page, presses: int) -> list[float]:
     return latencies
 
 
-def live_rate(page, seconds: float) -> tuple[float, float]:
-    """Return the frames drawn and the 3D figure's repaints per second while the live run plays."""
+def live_rate(page, seconds: float) -> dict:
+    """Return, per second while the live run plays: the frames the renderer drew (``drawn``), the repaints of each
+    figure (``repaints``, by name), the browser's animation frames (``ticks``: below 60 the main thread is busy),
+    and the milliseconds per frame drawn spent forming it (``draw_ms``) and painting each figure (``paint_ms``)."""
     page.get_by_text("run live").click()
     page.wait_for_function(f"() => ({STATE}).play != null && ({STATE}).play.rate > 0", timeout=30_000)
     page.wait_for_timeout(2000)
-    page.evaluate(COUNT_REPAINTS)
+    page.evaluate(COUNT_REPAINTS, list(FIGURES))
     frames0 = page.evaluate(f"() => ({STATE}).frames")
     start = time.perf_counter()
     page.wait_for_timeout(1000 * seconds)
     elapsed = time.perf_counter() - start
+    counted = page.evaluate(COUNTED)
     frames = page.evaluate(f"() => ({STATE}).frames") - frames0
-    return frames / elapsed, page.evaluate("() => window.tank_repaints") / elapsed
+    per_frame = max(frames, 1)
+    return {"drawn": frames / elapsed, "ticks": counted["ticks"] / elapsed, "draw_ms": counted["draw_ms"] / per_frame,
+            "repaints": {name: counted["counts"][name] / elapsed for name in FIGURES},
+            "paint_ms": {name: counted["paint_ms"][name] / max(counted["counts"][name], 1) for name in FIGURES}}
 
 
 def browser_side(presses: int, seconds: float) -> None:
@@ -243,9 +262,13 @@ def browser_side(presses: int, seconds: float) -> None:
             print(f"slider-to-plot: median {1e3 * statistics.median(open_):.0f} ms with the tank view open, "
                   f"{1e3 * statistics.median(closed):.0f} ms closed ({presses} presses each): {change:+.0f} % "
                   "[target ≤ +10 %]")
-            drawn, repaints = live_rate(page, seconds)
-            print(f"live animation (headless Chromium, 1400 × 900): {drawn:.1f} frames drawn/s, "
-                  f"3D figure repainted {repaints:.1f} /s [target ≥ 15 /s]")
+            rate = live_rate(page, seconds)
+            repaints = ", ".join(f"{name[5:]} {rate['repaints'][name]:.1f}" for name in FIGURES)
+            paints = ", ".join(f"{name[5:]} {rate['paint_ms'][name]:.1f}" for name in FIGURES)
+            print(f"live animation (headless Chromium, 1400 × 900): {rate['drawn']:.1f} frames drawn/s; figures "
+                  f"repainted /s: {repaints} [target ≥ 15 /s each]")
+            print(f"  per frame: {rate['draw_ms']:.1f} ms to form it, ms per repaint: {paints}; "
+                  f"browser animation frames {rate['ticks']:.0f} /s (60 when the main thread is idle)")
             browser.close()
     finally:
         server.stop()

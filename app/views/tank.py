@@ -57,6 +57,9 @@ TOP_PIXELS = 120
 WALL_ROWS = 200
 """Time rows of the unrolled wall (25 per period over 8 periods)."""
 
+FIGURES = ("tank-3d", "tank-top", "tank-wall")
+"""Names of the three figures (the benchmark and the browser tests find them by these)."""
+
 SCRUBBER = "tank-scrubber"
 """CSS class of the player's model, by which the renderer finds it (``SCRUBBER`` in ``tank_view.js``)."""
 
@@ -140,7 +143,7 @@ class TankView:
         drawn["top"] = ColumnDataSource({"image": [np.full((TOP_PIXELS, TOP_PIXELS), np.nan, dtype=np.float32)]})
         drawn["label"] = ColumnDataSource({"x": [8], "y": [VIEW_3D[1] - 8], "text": [""]})
         colour = {"field": "eta", "transform": self.mapper}
-        fig3d = _bare(*VIEW_3D, x_range=Range1d(0, VIEW_3D[0]), y_range=Range1d(0, VIEW_3D[1]))
+        fig3d = _bare(*VIEW_3D, x_range=Range1d(0, VIEW_3D[0]), y_range=Range1d(0, VIEW_3D[1]), name=FIGURES[0])
         add_glyph(fig3d, drawn["under"], Patches(xs="xs", ys="ys", fill_color="color", fill_alpha="alpha", line_color=None))
         add_glyph(fig3d, drawn["under_lines"], MultiLine(xs="xs", ys="ys", line_color="color", line_width=1.0))
         add_glyph(fig3d, drawn["surf"], Patches(xs="xs", ys="ys", fill_color=colour, line_color=colour, line_width=0.4))
@@ -148,7 +151,7 @@ class TankView:
         add_glyph(fig3d, drawn["label"], Text(x="x", y="y", text="text", text_baseline="top", text_font_size="12px",
                                               text_color="#333333"))
         top = _bare(None, None, frame_width=TOP_FRAME, frame_height=TOP_FRAME, x_range=Range1d(-0.56, 0.56),
-                    y_range=Range1d(-0.56, 0.56), min_border_left=45, min_border_right=10)
+                    y_range=Range1d(-0.56, 0.56), min_border_left=45, min_border_right=10, name=FIGURES[1])
         add_glyph(top, drawn["top"], Image(image="image", x=-0.5, y=-0.5, dw=1.0, dh=1.0, color_mapper=self.mapper))
         add_glyph(top, self.outline, MultiLine(xs="xs", ys="ys", line_color="#4d4d4d", line_dash="dash", line_width=1.2))
         add_glyph(top, drawn["crest"], MultiLine(xs="xs", ys="ys", line_color="#1f4e79", line_width=2.5))
@@ -156,7 +159,7 @@ class TankView:
                                 ticker=FixedTicker(ticks=[]), major_label_text_font_size="10px"), "right")
         self.colorbar = top.right[0]
         wall = _bare(*WALL_SIZE, x_range=Range1d(0, 360), y_range=Range1d(-WALL_PERIODS, 0), min_border_left=45,
-                     min_border_bottom=40)
+                     min_border_bottom=40, name=FIGURES[2])
         add_axis(wall, AxisStyle(ticker=FixedTicker(ticks=[0, 90, 180, 270, 360])), 0, "θ (degrees from X)")
         add_axis(wall, AxisStyle(ticker=FixedTicker(ticks=list(range(-WALL_PERIODS, 1, 2)))), 1, "periods before t")
         self.wall_glyph = Image(image="image", x=0, y=-WALL_PERIODS, dw=360, dh=WALL_PERIODS, color_mapper=self.mapper)

@@ -6,7 +6,8 @@
 // (`basis`, once per grid and model); the coordinates q_n are the history's own columns. In recompute mode the
 // sample is the scrubber's; in run-live mode the shown time follows the newest piece one piece behind, at the rate
 // the pieces arrive. What is drawn is written into the figures' sources in place (no message to the server), once
-// per animation frame whatever triggered it. `basis.tank_state.frames` counts the frames drawn.
+// per animation frame whatever triggered it. `basis.tank_state.frames` counts the frames drawn,
+// `draw_ms` the milliseconds spent forming them (BokehJS's update of the sources included, its paint not).
 //
 // Units: lengths in tank diameters d (radius A = 1/2); theta from the excitation axis X, counter-clockwise seen
 // from above; the 3D figure's ranges are its frame in pixels.
@@ -15,7 +16,7 @@ const A = 0.5
 const SCRUBBER = "tank-scrubber"
 const DEFER_MS = 150  // after a new run, the tank waits this long so that the page's other plots paint first
 const VIEW = {azimuth: -1.25, elevation: 0.8}
-const S = basis.tank_state ??= {...VIEW, frames: 0, queued: false, geometry: null, view: null, play: null, drawn: -1, redraw: false}
+const S = basis.tank_state ??= {...VIEW, frames: 0, draw_ms: 0, queued: false, geometry: null, view: null, play: null, drawn: -1, redraw: false}
 const now = performance.now()
 
 const live = () => Boolean(settings.data.live?.[0])
@@ -133,6 +134,7 @@ function wall_at(g, angle) {  // eta(a, angle) by linear interpolation of the wa
 
 // one frame ---------------------------------------------------------------------------------------------------
 function draw(g, v, index, columns, t) {
+  const start = performance.now()
   const {K, NR, NT, surface, eta, q, sx, sy} = g, n = NR * NT
   for (let k = 0; k < K; k++) q[k] = columns[k][index]
   for (let p = 0; p < n; p++) {
@@ -188,6 +190,7 @@ function draw(g, v, index, columns, t) {
   for (const source of [top, surf, under, over, crest, image, label]) source.change.emit()
   S.frames += 1
   S.drawn = index
+  S.draw_ms += performance.now() - start
 }
 
 function advance(time) {  // move the live playback on; return whether to keep animating
