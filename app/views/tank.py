@@ -27,6 +27,7 @@ from bokeh.models import (
     CustomJS,
     FixedTicker,
     Image,
+    ImageRGBA,
     LinearColorMapper,
     MultiLine,
     Patches,
@@ -99,13 +100,14 @@ class TankView:
                                         scale_buttons=0.8, height=70, margin=(0, 5), css_classes=[SCRUBBER])
         sources = {"history": session.source, "basis": self.basis, "settings": self.settings, "image": self.image}
         figures, drawn = self._figures()
-        renderer = CustomJS(args={**sources, **drawn}, code=RENDERER)
+        args = {**sources, **drawn, "mapper": self.mapper}  # the names tank_view.js uses
+        renderer = CustomJS(args=args, code=RENDERER)
         for source in (session.source, self.basis, self.settings):
             source.js_on_change("data", renderer)
         session.source.js_on_change("streaming", renderer)
         for event in ("panstart", "pan", "doubletap"):
             drawn["fig3d"].js_on_event(event, renderer)
-        self.player.jscallback(args={**sources, **drawn}, value=RENDERER)
+        self.player.jscallback(args=args, value=RENDERER)
         self.player.param.watch(lambda event: setattr(feed, "index", event.new), "value")
         self._watchers = []
         self.crest = pn.pane.Markdown("", margin=(0, 10), styles={"font-size": "0.9em"}, width=VIEW_3D[0])
@@ -138,16 +140,18 @@ class TankView:
     def _figures(self):
         """Return the three figures and the sources the renderer draws into (by the names it uses)."""
         drawn = {name: _empty(*columns) for name, columns in {
-            "under": ("xs", "ys", "color", "alpha"), "under_lines": ("xs", "ys", "color"), "surf": ("xs", "ys", "eta"),
-            "over": ("xs", "ys", "color", "width"), "crest": ("xs", "ys")}.items()}
+            "under": ("xs", "ys", "color", "alpha"), "liquid": ("xs", "ys"), "under_lines": ("xs", "ys", "color"),
+            "over": ("xs", "ys"), "trace": ("xs", "ys"), "crest": ("xs", "ys")}.items()}
+        drawn["shaded"] = ColumnDataSource({"image": [np.zeros(VIEW_3D[::-1], dtype=np.uint32)]})
         drawn["top"] = ColumnDataSource({"image": [np.full((TOP_PIXELS, TOP_PIXELS), np.nan, dtype=np.float32)]})
         drawn["label"] = ColumnDataSource({"x": [8], "y": [VIEW_3D[1] - 8], "text": [""]})
-        colour = {"field": "eta", "transform": self.mapper}
         fig3d = _bare(*VIEW_3D, x_range=Range1d(0, VIEW_3D[0]), y_range=Range1d(0, VIEW_3D[1]), name=FIGURES[0])
         add_glyph(fig3d, drawn["under"], Patches(xs="xs", ys="ys", fill_color="color", fill_alpha="alpha", line_color=None))
+        add_glyph(fig3d, drawn["liquid"], Patches(xs="xs", ys="ys", fill_color="#4a90c2", fill_alpha=0.22, line_color=None))
         add_glyph(fig3d, drawn["under_lines"], MultiLine(xs="xs", ys="ys", line_color="color", line_width=1.0))
-        add_glyph(fig3d, drawn["surf"], Patches(xs="xs", ys="ys", fill_color=colour, line_color=colour, line_width=0.4))
-        add_glyph(fig3d, drawn["over"], MultiLine(xs="xs", ys="ys", line_color="color", line_width="width"))
+        add_glyph(fig3d, drawn["shaded"], ImageRGBA(image="image", x=0, y=0, dw=VIEW_3D[0], dh=VIEW_3D[1]))
+        add_glyph(fig3d, drawn["over"], MultiLine(xs="xs", ys="ys", line_color="#5b6770", line_width=1.2))
+        add_glyph(fig3d, drawn["trace"], MultiLine(xs="xs", ys="ys", line_color="#1f4e79", line_width=2.0))
         add_glyph(fig3d, drawn["label"], Text(x="x", y="y", text="text", text_baseline="top", text_font_size="12px",
                                               text_color="#333333"))
         top = _bare(None, None, frame_width=TOP_FRAME, frame_height=TOP_FRAME, x_range=Range1d(-0.56, 0.56),
