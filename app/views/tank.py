@@ -1,18 +1,21 @@
 """The tank view beside the phase portraits: the free surface in 3D, the top view of η and the unrolled wall.
 
-- 3D: the tank (wall, and the baffle ring when there is one) with the surface coloured by η, an orthographic
-  projection that the browser draws and turns when dragged (double-click turns it back); its polygons join the
-  grid's nodes two by two on the 24 × 96 grid (a quarter of the polygons to paint per frame).
+- 3D: the tank (wall, and the baffle ring when there is one, as lines and patches) with the surface coloured by η
+  and lit by its slope, an orthographic projection that the browser draws and turns when dragged (double-click turns
+  it back). The surface is one raster of the figure's pixels (two z-buffered triangles per cell of the grid), so a
+  frame repaints one image instead of hundreds of polygons.
 - Top view: η over the disc (a raster interpolated between the grid's nodes), the crest's direction as a ray.
 - Unrolled wall: η(a, θ, t) over the last :data:`~app.surface_data.WALL_PERIODS` forcing periods up to the shown
   time, time upwards; a planar wave shows a standing pattern, a swirl diagonal stripes. Its crest's motion is
   stated in words below it.
-All three share one colour scale, symmetric about the mean level (±max|η| of the history, red above).
+All three share one colour scale, symmetric about the mean level (±max|η| of the history, red above); the browser
+colours their RGBA pixels with the colour mapper that the top view's colour bar shows.
 
 The browser computes each frame from the mode shapes and the history columns the other plots already hold
 (``tank_view.js``), so scrubbing and the live animation cost no server round trip: a recompute history is scrubbed
 and played with the player; in run-live mode the surface follows the live run. Why not Plotly's WebGL surface:
-in headless Chromium here it drew 1–2 frames a second and slowed the page's other plots to the same rate.
+in headless Chromium here it drew 1–2 frames a second and slowed the page's other plots to the same rate; nor
+Bokeh patches for the 3D surface: repainting 576 of them held it to 7–9 frames a second (``bench_tank_view.py``).
 """
 
 from __future__ import annotations
@@ -26,7 +29,6 @@ from bokeh.models import (
     ColumnDataSource,
     CustomJS,
     FixedTicker,
-    Image,
     ImageRGBA,
     LinearColorMapper,
     MultiLine,
@@ -89,10 +91,10 @@ class TankView:
     def __init__(self, session: AppSession):
         self.feed = feed = session.tank
         self.state = session.state
-        self.mapper = LinearColorMapper(palette=PALETTE, low=-1e-3, high=1e-3, nan_color=(0, 0, 0, 0))
+        self.mapper = LinearColorMapper(palette=PALETTE, low=-1e-3, high=1e-3)
         self.basis = _empty("surface", "wall", "r", "theta", "names")
         self.settings = _empty("depth", "baffle_inner", "baffle_depth", "limit", "window", "live")
-        self.image = ColumnDataSource({"image": [np.full((WALL_ROWS, 1), np.nan, dtype=np.float32)]})
+        self.image = ColumnDataSource({"image": [np.zeros((WALL_ROWS, 1), dtype=np.uint32)]})
         self.outline = _empty("xs", "ys", "dash")
         self.player = pn.widgets.Player(label="Scrub the history (sample)", start=0, end=1, value=0, width=VIEW_3D[0],
                                         interval=PLAY_INTERVAL_MS, loop_policy="once", show_loop_controls=False,
@@ -143,7 +145,7 @@ class TankView:
             "under": ("xs", "ys", "color", "alpha"), "liquid": ("xs", "ys"), "under_lines": ("xs", "ys", "color"),
             "over": ("xs", "ys"), "trace": ("xs", "ys"), "crest": ("xs", "ys")}.items()}
         drawn["shaded"] = ColumnDataSource({"image": [np.zeros(VIEW_3D[::-1], dtype=np.uint32)]})
-        drawn["top"] = ColumnDataSource({"image": [np.full((TOP_PIXELS, TOP_PIXELS), np.nan, dtype=np.float32)]})
+        drawn["top"] = ColumnDataSource({"image": [np.zeros((TOP_PIXELS, TOP_PIXELS), dtype=np.uint32)]})
         drawn["label"] = ColumnDataSource({"x": [8], "y": [VIEW_3D[1] - 8], "text": [""]})
         fig3d = _bare(*VIEW_3D, x_range=Range1d(0, VIEW_3D[0]), y_range=Range1d(0, VIEW_3D[1]), name=FIGURES[0])
         add_glyph(fig3d, drawn["under"], Patches(xs="xs", ys="ys", fill_color="color", fill_alpha="alpha", line_color=None))
@@ -156,7 +158,7 @@ class TankView:
                                               text_color="#333333"))
         top = _bare(None, None, frame_width=TOP_FRAME, frame_height=TOP_FRAME, x_range=Range1d(-0.56, 0.56),
                     y_range=Range1d(-0.56, 0.56), min_border_left=45, min_border_right=10, name=FIGURES[1])
-        add_glyph(top, drawn["top"], Image(image="image", x=-0.5, y=-0.5, dw=1.0, dh=1.0, color_mapper=self.mapper))
+        add_glyph(top, drawn["top"], ImageRGBA(image="image", x=-0.5, y=-0.5, dw=1.0, dh=1.0))
         add_glyph(top, self.outline, MultiLine(xs="xs", ys="ys", line_color="#4d4d4d", line_dash="dash", line_width=1.2))
         add_glyph(top, drawn["crest"], MultiLine(xs="xs", ys="ys", line_color="#1f4e79", line_width=2.5))
         top.add_layout(ColorBar(color_mapper=self.mapper, title="η (d)", width=10, padding=4, label_standoff=4,
@@ -166,7 +168,7 @@ class TankView:
                      min_border_bottom=40, name=FIGURES[2])
         add_axis(wall, AxisStyle(ticker=FixedTicker(ticks=[0, 90, 180, 270, 360])), 0, "θ (degrees from X)")
         add_axis(wall, AxisStyle(ticker=FixedTicker(ticks=list(range(-WALL_PERIODS, 1, 2)))), 1, "periods before t")
-        self.wall_glyph = Image(image="image", x=0, y=-WALL_PERIODS, dw=360, dh=WALL_PERIODS, color_mapper=self.mapper)
+        self.wall_glyph = ImageRGBA(image="image", x=0, y=-WALL_PERIODS, dw=360, dh=WALL_PERIODS)
         add_glyph(wall, self.image, self.wall_glyph)
         self.wall_figure = wall
         return (fig3d, top, wall), {**drawn, "fig3d": fig3d}
@@ -182,7 +184,7 @@ class TankView:
                 half = 180.0 / n
                 self.wall_glyph.x = -half
                 self.wall_figure.x_range.update(start=-half, end=360 - half)
-                self.image.data = {"image": [np.full((WALL_ROWS, n), np.nan, dtype=np.float32)]}
+                self.image.data = {"image": [np.zeros((WALL_ROWS, n), dtype=np.uint32)]}
             self.basis.data = {"surface": [basis.surface], "wall": [basis.wall], "r": [basis.grid.r],
                                "theta": [basis.grid.theta], "names": [list(basis.names)]}
 

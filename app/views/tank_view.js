@@ -9,6 +9,9 @@
 // per animation frame whatever triggered it. `basis.tank_state.frames` counts the frames drawn,
 // `draw_ms` the milliseconds spent forming them (BokehJS's update of the sources included, its paint not).
 //
+// All three are rasters of RGBA pixels, coloured here by the colour mapper's palette and range (the top view's
+// colour bar shows them), so that BokehJS only copies each image when it paints.
+//
 // Units: lengths in tank diameters d (radius A = 1/2); theta from the excitation axis X, counter-clockwise seen
 // from above; the 3D figure's ranges are its frame in pixels.
 
@@ -110,14 +113,20 @@ function projection(g) {
   const edges = [bottom, side(front[0]), side(front[front.length - 1]), rim_line]
   Object.assign(over.data, {xs: edges.map(l => l[0]), ys: edges.map(l => l[1])})
   for (const source of [under, under_lines, over]) source.change.emit()
-  const pixels = shaded.data.image[0], [RH, RW] = pixels.shape
+  const pixels = shaded.data.image[0], [RH, RW] = pixels.shape, palette = palette_rgb()
   return {px, py, toward, light, front, depth, pixels, RW, RH, fx: RW / fig3d.x_range.end, fy: RH / fig3d.y_range.end,
-          zbuffer: new Float32Array(RW * RH), palette: palette_rgb()}
+          zbuffer: new Float32Array(RW * RH), palette, colour: colour_of(palette)}
 }
 
 function palette_rgb() {  // the colour mapper's palette as [r, g, b] rows (hex colours, as app/views/tank.py gives them)
   return mapper.palette.map(c => typeof c === "number" ? [c >>> 24, (c >>> 16) & 255, (c >>> 8) & 255]
                                                        : [1, 3, 5].map(k => parseInt(c.slice(k, k + 2), 16)))
+}
+
+function colour_of(palette) {  // eta -> an opaque RGBA pixel, as the colour mapper (and so the colour bar) maps it
+  const packed = Uint32Array.from(palette, ([r, g, b]) => 0xff000000 | b << 16 | g << 8 | r), N = packed.length
+  const low = mapper.low, per = N / (mapper.high - mapper.low)
+  return eta => packed[Math.min(Math.max(Math.floor((eta - low) * per), 0), N - 1)]
 }
 
 function wall_at(g, angle) {  // eta(a, angle) by linear interpolation of the wall's nodes
@@ -201,11 +210,11 @@ function draw(g, v, index, columns, t) {
     for (let k = 0; k < K; k++) s += q[k] * surface[k * n + p]
     eta[p] = s
   }
-  const raster = top.data.image[0], {corner, weight} = g
+  const raster = top.data.image[0], {corner, weight} = g, colour = v.colour
   for (let p = 0; p < raster.length; p++) {
     const q4 = 4 * p
-    raster[p] = corner[q4] < 0 ? NaN : weight[q4] * eta[corner[q4]] + weight[q4 + 1] * eta[corner[q4 + 1]] +
-                                       weight[q4 + 2] * eta[corner[q4 + 2]] + weight[q4 + 3] * eta[corner[q4 + 3]]
+    raster[p] = corner[q4] < 0 ? 0 : colour(weight[q4] * eta[corner[q4]] + weight[q4 + 1] * eta[corner[q4 + 1]] +
+                                            weight[q4 + 2] * eta[corner[q4 + 2]] + weight[q4 + 3] * eta[corner[q4 + 3]])
   }
   shade(g, v)
   // the wall: the surface's edge on top, the liquid seen through its front half
@@ -230,7 +239,7 @@ function draw(g, v, index, columns, t) {
       for (let j = 0; j < NT; j++) {
         let s = 0
         if (k_row >= 0) for (let k = 0; k < K; k++) s += columns[k][k_row] * wall[k * NT + j]
-        image_data[row * NT + j] = k_row >= 0 ? s : NaN
+        image_data[row * NT + j] = k_row >= 0 ? colour(s) : 0
       }
     }
   }
