@@ -39,11 +39,12 @@ from slosh_core import (
     sweep_many,
 )
 from slosh_core.bifurcation.plane_validity import ValidityMap, planar_validity_map
+from slosh_core.engine import MAX_LANE_STEPS
 from slosh_core.linear import LinearFrequencies
 from slosh_core.paper import FIG11_NU, FIG11_SETTINGS, LARGE_DAMPER, SMALL_DAMPER
 from slosh_core.progress import Progress, as_progress
 
-from .jobs import LoopProgress, SharedResults
+from .jobs import LoopProgress, SharedResults, server_setting
 from .state import default_baffle
 
 COMPARISONS = {"none": "This system only", "baffle": "Baffle on / off",
@@ -217,7 +218,8 @@ class SweepRequest:
         show = progress.preview if isinstance(progress, LoopProgress) else None
         partial = None if show is None else lambda results: show(SweepOutcome(self, tuple(results), 0.0))
         results = sweep_many([c.params for c in self.cases], self.grid, SweepSettings(t_per=self.t_per, dt=self.dt),
-                             progress=meter, cancel=cancel, scheduler=self.scheduler, partial=partial)
+                             progress=meter, cancel=cancel, scheduler=self.scheduler, partial=partial,
+                             max_lane_steps=server_setting("SLOSH_MAX_LANE_STEPS", MAX_LANE_STEPS))
         return SweepOutcome(self, tuple(results), meter.cached)
 
 

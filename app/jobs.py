@@ -64,7 +64,7 @@ _analysis_pool: FairPool | None = None
 _analysis_lock = threading.Lock()
 
 
-def _setting(name: str, default: int) -> int:
+def server_setting(name: str, default: int) -> int:
     """Return the positive integer ``$name`` (``default`` if unset); a bad value is refused at start-up."""
     raw = os.environ.get(name, "").strip()
     if not raw:
@@ -81,8 +81,8 @@ def analysis_pool() -> FairPool:
     with _analysis_lock:
         if _analysis_pool is None:
             limit_blas_threads()  # see app.runner.named_pool
-            workers = _setting("SLOSH_ANALYSIS_WORKERS", ANALYSIS_WORKERS)
-            per_session = min(workers, _setting("SLOSH_JOBS_PER_SESSION", min(JOBS_PER_SESSION, workers)))
+            workers = server_setting("SLOSH_ANALYSIS_WORKERS", ANALYSIS_WORKERS)
+            per_session = min(workers, server_setting("SLOSH_JOBS_PER_SESSION", min(JOBS_PER_SESSION, workers)))
             _analysis_pool = FairPool(workers, per_session, name="slosh-analysis")
         return _analysis_pool
 

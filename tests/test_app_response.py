@@ -147,6 +147,13 @@ def test_the_curves_fill_in_while_the_sweep_runs(session, monkeypatch):
     assert session.response.job.preview is None
 
 
+def test_the_servers_work_budget_refuses_a_sweep_with_its_message(session, monkeypatch):
+    monkeypatch.setenv("SLOSH_MAX_LANE_STEPS", "1000")
+    session.show_view("Response")
+    assert session.response.job.status == "failed"
+    assert "lane-steps" in session.response.message and "max_lane_steps = 1e+03" in session.response.message
+
+
 def test_second_request_hits_the_cache(monkeypatch, tmp_path):
     calls = []
     advance = core_sweep.advance_lanes
