@@ -147,6 +147,7 @@ class AppSession(param.Parameterized):
         if location is not None:
             dropped = self._clean_link(location)  # before the app reads a value (app.links)
             self._apply_linked_preset(location.query_params.get("preset"))
+            self._apply_linked_tank(location.query_params)
             # the state first: its preset sets the analysis settings, which the link's own then override
             location.sync(self.state, URL_PARAMETERS, on_error=self._url_rejected)
             self._sync_modal_fields(location)
@@ -315,6 +316,13 @@ class AppSession(param.Parameterized):
         the two are synced, so that syncing applies no preset over those values."""
         location.update_query(preset=self.state.preset)
         location.sync(self.state, {"preset": "preset"}, on_error=self._url_rejected)
+
+    def _apply_linked_tank(self, query: dict) -> None:
+        """Bound the baffle by the link's own tank before its values are applied together (a custom tank wider
+        than the default may carry a wider ring); a bad ``d`` or ``h`` is left to the sync to refuse."""
+        d, h = query.get("d", self.state.d), query.get("h", self.state.h)
+        if all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < 1e6 for v in (d, h)):
+            self.state.follow_tank(float(d), float(h))
 
     def _apply_linked_preset(self, name) -> None:
         """Apply a hand-written link's ``preset=B`` before its other values (which then override the preset's).

@@ -286,10 +286,28 @@ class AppState(ModalInputs):
             return str(exc)
         return ""
 
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.follow_tank(self.d, self.h)
+
+    def follow_tank(self, d: float, h: float) -> None:
+        """Bound the baffle to the tank ``d``, ``h`` (cm) as the model does: ``w < a = d/2`` (the largest
+        multiple of the slider's step below ``a``) and ``D ≤ h``. The state itself refuses a wider ring, so a
+        crafted message cannot set what the slider does not offer; the current values are not checked (an edit
+        of ``d`` below the ring's width gives the model's message)."""
+        self.param.baffle_w.bounds = (0.0, largest_below(d / 2, self.param.baffle_w.step))
+        self.param.baffle_D.bounds = (0.0, float(h))
+
+    @param.depends("d", "h", watch=True)
+    def _follow_tank(self) -> None:
+        self.follow_tank(self.d, self.h)
+
     @param.depends("preset", watch=True)
     def _apply_preset(self) -> None:
         if self.preset != CUSTOM:
-            self.param.update(**preset_values(self.preset))
+            values = preset_values(self.preset)
+            self.follow_tank(values["d"], values["h"])  # the preset's ring is checked against its own tank
+            self.param.update(**values)
 
     @param.depends("baffle", watch=True)
     def _install_default_baffle(self) -> None:

@@ -73,3 +73,11 @@ def test_any_query_cleans_to_one_panel_can_parse(pairs):
 
     search, _ = clean_query("?" + urlencode(pairs))
     Location(search=search).query_params  # noqa: B018 - must not raise
+
+
+def test_a_link_to_a_wider_custom_tank_carries_its_wider_ring():
+    s, _ = linked_session("?preset=custom&d=10&h=8&baffle=true&baffle_w=3&baffle_D=2")
+    try:
+        assert (s.state.d, s.state.baffle_w, s.state.baffle_D) == (10.0, 3.0, 2.0) and s.message == ""
+    finally:
+        s.close()

@@ -111,15 +111,27 @@ def test_preset_values_cover_the_preset_fields():
         assert matching_preset(preset_values(name)) == name
 
 
+def test_the_state_refuses_a_ring_wider_than_the_tank_admits(state):
+    with pytest.raises(ValueError, match="baffle_w.*at most 1.5"):
+        state.baffle_w = 2.0  # w < a = 1.55 cm on a 0.05 cm step: at most 1.5
+    with pytest.raises(ValueError, match="baffle_D.*at most 3.0"):
+        state.baffle_D = 3.5
+    state.d = 6.0
+    state.baffle_w = 2.95
+    state.preset = "A"  # the preset's own tank bounds its ring again
+    assert state.param.baffle_w.bounds == (0.0, 1.5) and state.baffle_w == 0.0
+
+
 def test_invalid_combination_gives_the_core_message(state):
-    state.baffle_w = 2.0  # within the slider's range, but wider than system A's radius (1.55 cm)
+    state.baffle_w = 1.5
+    state.d = 2.0  # a = 1.0 cm: the ring is now wider than the radius
     message = state.problem()
-    assert "baffle_w" in message and "1.55" in message
+    assert "baffle_w = 1.5" in message and "[0, 1)" in message
     with pytest.raises(ValueError, match="baffle_w"):
         state.system_params()
     with pytest.raises(ValueError, match="baffle_w"):
         state.run_request()
-    state.baffle_w = 1.0
+    state.baffle_w = 0.5
     assert state.problem() == ""
 
 

@@ -46,8 +46,10 @@ class CraftedTarget:
         return f"/{self.app.removesuffix('.py').rsplit('/', 1)[-1]}"
 
 
-TARGET = CraftedTarget("tests/fixtures/bounded_slider_app.py", slider="ν_x", echo_prefix="nu_x=")
-"""To test the dashboard itself once its ν_x slider lands: ``TARGET = CraftedTarget("app", slider="ν_x")``."""
+FIXTURE = CraftedTarget("tests/fixtures/bounded_slider_app.py", slider="ν_x", echo_prefix="nu_x=")
+TARGETS = (FIXTURE, CraftedTarget("app", slider="ν_x"), CraftedTarget("app", slider="E_ex"),
+           CraftedTarget("app", slider="ζ_x"), CraftedTarget("app", slider="Baffle width w (cm)"))
+"""The fixture (whose text pane shows the state itself) and the dashboard's own sliders."""
 
 PASSWORD = "Correct-Horse-7"
 COOKIE_SECRET = "test-cookie-secret-" + "0" * 24
@@ -70,8 +72,8 @@ def auth_server(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def crafted_server(tmp_path_factory):
-    targets = dict.fromkeys([TARGET.app, "app"])
-    server = serve(*targets, endpoint=TARGET.endpoint, log_path=tmp_path_factory.mktemp("crafted") / "server.log")
+    targets = dict.fromkeys([FIXTURE.app, "app"])
+    server = serve(*targets, endpoint=FIXTURE.endpoint, log_path=tmp_path_factory.mktemp("crafted") / "server.log")
     yield server
     server.stop()
 
@@ -154,13 +156,13 @@ def echo_text(document, prefix):
     return texts[0]
 
 
-def server_holds(server, session_id, expected, timeout=5.0):
+def server_holds(server, target, session_id, expected, timeout=5.0):
     """Return what the server's copy of the session shows once its slider holds `expected` (or at timeout)."""
     deadline = time.perf_counter() + timeout
     while True:
-        with closing(pull_session(session_id=session_id, url=server.url(TARGET.endpoint))) as view:
-            value = find_slider(view.document, TARGET.slider).value
-            echo = echo_text(view.document, TARGET.echo_prefix) if TARGET.echo_prefix else None
+        with closing(pull_session(session_id=session_id, url=server.url(target.endpoint))) as view:
+            value = find_slider(view.document, target.slider).value
+            echo = echo_text(view.document, target.echo_prefix) if target.echo_prefix else None
         if value == expected or time.perf_counter() > deadline:
             return value, echo
         time.sleep(0.1)
@@ -180,29 +182,30 @@ def push(session, slider, **changes):
     session.force_roundtrip()
 
 
-def test_crafted_values_are_refused_and_the_state_keeps_its_value(crafted_server):
-    with closing(pull_session(url=crafted_server.url(TARGET.endpoint))) as session:
-        slider = find_slider(session.document, TARGET.slider)
+@pytest.mark.parametrize("target", TARGETS, ids=lambda t: f"{t.endpoint}:{t.slider}")
+def test_crafted_values_are_refused_and_the_state_keeps_its_value(crafted_server, target):
+    with closing(pull_session(url=crafted_server.url(target.endpoint))) as session:
+        slider = find_slider(session.document, target.slider)
         low, high = slider.start, slider.end
-        valid = round(low + 0.37 * (high - low), 6)
+        valid = round(round((low + 0.37 * (high - low)) / slider.step) * slider.step, 6)  # a value the slider offers
         push(session, slider, value=valid)
-        value, echo = server_holds(crafted_server, session.id, valid)
+        value, echo = server_holds(crafted_server, target, session.id, valid)
         assert value == valid, "the valid control value never reached the server: the test would prove nothing"
-        if TARGET.echo_prefix:
+        if target.echo_prefix:
             assert repr(valid) in echo
 
         crafted = [high + 10 * (high - low), low - (high - low), "0.9; import os", [1.0], None, math.nan, math.inf]
         for bad in crafted:
             push(session, slider, value=bad)
-            value, echo = server_holds(crafted_server, session.id, valid)
+            value, echo = server_holds(crafted_server, target, session.id, valid)
             assert value == valid, f"after pushing {bad!r} the server's slider holds {value!r}, not {valid!r}"
-            if TARGET.echo_prefix:
+            if target.echo_prefix:
                 assert repr(valid) in echo, f"after pushing {bad!r} the state shows {echo!r}"
 
         # A page that first widens its slider still cannot move the state past the declared bounds.
         push(session, slider, end=high * 100, value=high * 50)
-        value, echo = server_holds(crafted_server, session.id, valid)
-        assert value == valid and (not TARGET.echo_prefix or repr(valid) in echo)
+        value, echo = server_holds(crafted_server, target, session.id, valid)
+        assert value == valid and (not target.echo_prefix or repr(valid) in echo)
 
     log = crafted_server.log(tail=10_000)
     assert "failed to validate" in log and "must be at most" in log and "must be at least" in log
