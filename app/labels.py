@@ -60,6 +60,10 @@ class ColumnLabels:
             return "√(M/k)"
         return "d/√(M/k)" if is_velocity(column) else "d"
 
+    def axis(self, column: str) -> str:
+        """Return the axis label of ``column``, its symbol and unit: ``'t (√(M/k))'``, ``'η(a,0) (d)'``."""
+        return f"{self[column]} ({self.unit(column)})"
+
 
 LABELS = ColumnLabels()
 """The one label map of the dashboard (see :class:`ColumnLabels`)."""
@@ -93,3 +97,36 @@ def mode_shape(mode: Mode) -> str:
 def mode_label(name: str, mode: Mode) -> str:
     """Return ``'q6: planar, m = 1, n = 2, J1(k12 r) cos θ'``: coordinate ``name`` and what its ``mode`` is."""
     return f"{name}: {mode_role(mode)}, {mode_shape(mode)}"
+
+
+PARAMETERS = {
+    "d": ("d", "tank diameter", "cm"),
+    "h": ("h", "liquid depth", "cm"),
+    "B0": ("B0 = ρga²/σ", "Bond number (∞: no surface tension)", "–"),
+    "mu": ("μ = m_L/M", "liquid mass over dry mass", "–"),
+    "nu1": ("ν1", "first sloshing frequency, over √(k/M)", "–"),
+    "zeta_x": ("ζ_x", "structural damping ratio along x", "–"),
+    "zeta_y": ("ζ_y", "structural damping ratio along y", "–"),
+    "baffle": ("baffle", "ring baffle fitted", "on / off"),
+    "baffle_w": ("w", "baffle width (inward from the wall)", "cm"),
+    "baffle_D": ("D", "baffle depth under the free surface", "cm"),
+    "baffle_formula": ("Miles formula", "paper: log decrement (Eq. 18); handbook: damping ratio", "–"),
+    "E_ex": ("E_ex = F_ex/(k d)", "excitation amplitude along x", "–"),
+    "E_ey": ("E_ey = F_ey/(k d)", "excitation amplitude along y", "–"),
+    "nu_x": ("ν_x = Ω/√(k/M)", "excitation frequency", "–"),
+    "truncation": ("truncation", "nm: Narimanov–Moiseev ordering; full: all second-order terms", "–"),
+    "y_free": ("Y free", "7 DOF (Y moves) instead of the paper's Y ≡ 0", "on / off"),
+}
+"""Symbol, meaning and unit of each :class:`~slosh_core.SystemParams` field the dashboard lists (not ``modes`` and
+``zeta``, which :func:`parameter_label` names per mode); docs/model.md §2 gives the scales."""
+
+
+def parameter_label(name: str) -> tuple[str, str, str]:
+    """Return ``(symbol, meaning, unit)`` of parameter ``name``: a field of :data:`PARAMETERS` or a modal damping
+    ratio ``'zeta3'`` (``('ζ3', 'damping ratio of mode 3', '–')``); other names raise ``KeyError`` naming them."""
+    if name in PARAMETERS:
+        return PARAMETERS[name]
+    index = name.removeprefix("zeta")
+    if name.startswith("zeta") and index.isdigit() and int(index) > 0:
+        return f"ζ{index}", f"damping ratio of sloshing mode {index}", "–"
+    raise KeyError(f"parameter {name!r} has no label: use one of {', '.join(PARAMETERS)} or 'zeta1', 'zeta2' …")

@@ -18,7 +18,7 @@ from slosh_core.baffle import miles_gain
 from slosh_core.coefficients import slosh_coefficients
 
 from .coordinates import mode_coordinates
-from .labels import mode_label
+from .labels import mode_label, parameter_label
 
 
 @dataclass(frozen=True)
@@ -36,14 +36,26 @@ def mode_names(params: SystemParams) -> tuple[str, ...]:
     return tuple(mode_coordinates(build_model(params).dof_names, params.modes))
 
 
+def _shown(value) -> str:
+    """Return a parameter's value as the table shows it: ``'on'``/``'off'`` for a flag, ``'∞'`` for infinity."""
+    if isinstance(value, bool):
+        return "on" if value else "off"
+    if isinstance(value, float):
+        return "∞" if value == float("inf") else f"{value:g}"
+    return str(value)
+
+
 def parameter_table(params: SystemParams) -> pd.DataFrame:
-    """Return ``(parameter, value)`` rows of ``params`` and of what follows from them (a, h/a, Miles gain)."""
-    rows = [(k, str(v)) for k, v in params.to_dict().items() if k not in ("modes", "zeta")]
-    rows += [("sloshing modes", str(len(params.modes)))]
-    rows += [(f"zeta{i + 1}", str(z)) for i, z in enumerate(params.zeta)]
-    rows += [("a = d/2 (cm)", f"{params.a:g}"), ("h/a", f"{params.h_over_a:.4f}"),
-             ("baffle damping ratio / √(η_max/d)", f"{miles_gain(params):.4f}")]
-    return pd.DataFrame(rows, columns=["parameter", "value"])
+    """Return ``(symbol, meaning, value, unit)`` rows of ``params`` (labels from :func:`app.labels.parameter_label`)
+    and of what follows from them: the number of modes, a = d/2, h/a and the Miles gain."""
+    values = {k: v for k, v in params.to_dict().items() if k not in ("modes", "zeta")}
+    values.update((f"zeta{i + 1}", z) for i, z in enumerate(params.zeta))
+    rows = [(*parameter_label(name)[:2], _shown(value), parameter_label(name)[2]) for name, value in values.items()]
+    rows += [("N", "sloshing modes", str(len(params.modes)), "–"), ("a = d/2", "tank radius", f"{params.a:g}", "cm"),
+             ("h/a", "depth over radius", f"{params.h_over_a:.4f}", "–"),
+             ("ζ_b / √(η_max/d)", "baffle damping ratio per square root of wave height", f"{miles_gain(params):.4f}",
+              "–")]
+    return pd.DataFrame(rows, columns=["symbol", "meaning", "value", "unit"])
 
 
 def frequency_table(params: SystemParams) -> pd.DataFrame:

@@ -73,10 +73,10 @@ def test_the_history_figures_share_their_axis_models_and_keep_their_axes(session
     axes = [axis for fig in figures for axis in fig.select(LinearAxis)]
     assert len({id(a.ticker) for a in axes}) == len({id(a.formatter) for a in axes}) == 1
     assert len({id(f.x_scale) for f in figures} | {id(f.y_scale) for f in figures}) == 1
-    assert [[a.axis_label for a in fig.left] for fig in figures] == [[name] for name in ("X", "q1", "q2", "q3", "q4",
-                                                                                           "q5", "η(a,0)")]
+    assert [[a.axis_label for a in fig.left] for fig in figures] == [[f"{name} (d)"] for name in (
+        "X", "q1", "q2", "q3", "q4", "q5", "η(a,0)")]
     assert [len(fig.below) for fig in figures] == [0] * (len(HISTORY_COLUMNS) - 1) + [1]  # one time axis, at the bottom
-    assert figures[-1].below[0].axis_label == "t"
+    assert figures[-1].below[0].axis_label == "t (√(M/k))"
     for fig in figures:  # every plot keeps vertical and horizontal grid lines on the shared ticks
         assert sorted(g.dimension for g in fig.select(Grid)) == [0, 1]
         assert {id(g.ticker or g.axis.ticker) for g in fig.select(Grid)} == {id(axes[0].ticker)}

@@ -21,6 +21,11 @@ from .plotting import AxisStyle, bare_figure
 NU_COLOR = "#d62728"
 """Colour of the current-ν_x line (and of the current point in the (ν_x, E_ex) plane)."""
 
+CHECKBOX_WIDTH = 190
+"""Pixels of an option's checkbox with its label ("Update automatically"), so that the label is never cut."""
+STATUS_MIN_WIDTH = 300
+"""Pixels below which the status line goes under the buttons instead of wrapping a word per line."""
+
 INPUT_STEPS = {"nu_from": 0.01, "nu_to": 0.01, "nu_step": 0.001, "t_per": 100.0, "dt": 0.05,
                "E_from": 0.0005, "E_to": 0.0005}
 
@@ -69,12 +74,30 @@ def points_hover(renderer: GlyphRenderer) -> HoverTool:
                                                       ("", "@criticality @branch branch"), ("|μ|", "@mu{0.0000}")])
 
 
-def add_legend(fig: figure, items: list[tuple], location: str = "top_right", **options) -> None:
+LEGEND_ROW_HEIGHT = 20
+"""Pixels of one row of a legend (its 8 pt labels, no spacing), which a legend below a plot adds to its height."""
+LEGEND_CHAR_WIDTH = 5.5
+"""Pixels of an average character of an 8 pt label, to size the columns of a legend below a plot."""
+LEGEND_COLUMN_WIDTH = 280
+"""Widest label (pixels) of a legend below a plot in two columns; a longer one puts the legend in one column."""
+
+
+def add_legend(fig: figure, items: list[tuple], location: str = "top_right", below: bool = False, **options) -> None:
     """Add a small legend of ``(label, renderers)`` entries to ``fig`` (a ``field`` label: one entry per value of
-    that column), with Bokeh's ``Legend`` ``options`` such as its ``click_policy``."""
-    fig.add_layout(Legend(items=[LegendItem(label=label, renderers=r) for label, r in items], location=location,
-                          label_text_font_size="8pt", background_fill_alpha=0.7, spacing=0, padding=4, margin=4,
-                          **options))
+    that column), with Bokeh's ``Legend`` ``options`` such as its ``click_policy``: at ``location`` inside the
+    frame, or ``below`` it in two columns (one if a label is too long for two on a 1024 px screen), the figure
+    made taller by the legend's rows so that its frame keeps its height (a legend of many entries hides data)."""
+    legend = Legend(items=[LegendItem(label=label, renderers=r) for label, r in items], label_text_font_size="8pt",
+                    background_fill_alpha=0.7, spacing=0, padding=4, margin=4, **options)
+    if not below:
+        legend.location = location
+        fig.add_layout(legend)
+        return
+    width = max(round(LEGEND_CHAR_WIDTH * len(label)) for label, _ in items)
+    columns = 2 if width <= LEGEND_COLUMN_WIDTH else 1
+    legend.update(ncols=columns, label_width=width, location="top_left")
+    fig.add_layout(legend, "below")
+    fig.height += -(-len(items) // columns) * LEGEND_ROW_HEIGHT + 2 * (legend.padding + legend.margin)
 
 
 def mark_frequency(state: AppState, figures) -> list[Span]:

@@ -16,7 +16,9 @@ from ..analyses import SET_FIELDS, SWEEP_FIELDS
 from ..curves import radius_column
 from ..session import AppSession
 from .analysis import (
+    CHECKBOX_WIDTH,
     NU_COLOR,
+    STATUS_MIN_WIDTH,
     add_legend,
     frequency_figure,
     frequency_range,
@@ -53,7 +55,7 @@ def multiplier_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
     series = s.series
     add_legend(fig, [(f"planar orbit: in-plane block ({', '.join(series.in_plane)})", [planar]),
                   (f"planar orbit: nonplanar block ({', '.join(series.radial)})", [nonplanar]),
-                  ("swirl orbit", [swirl]), ("special points", [points])], click_policy="hide")
+                  ("swirl orbit", [swirl]), ("special points", [points])], below=True, click_policy="hide")
     return fig
 
 
@@ -79,7 +81,7 @@ def track_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
             (f"{name} down", f"@{name}_down{{0.00000}} (@motion_down)")]))
     points = add_glyph(fig, s.points_source, special_points(s.series.radius_columns[0]))
     fig.add_tools(points_hover(points))
-    add_legend(fig, [*items, ("special points", [points])], location="top_left", click_policy="hide")
+    add_legend(fig, [*items, ("special points", [points])], below=True, click_policy="hide")
     return fig
 
 
@@ -116,10 +118,10 @@ def set_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
     fig.add_tools(HoverTool(renderers=[shading], tooltips=[("planar response", "@cls the model's range"),
                                                            ("wall wave", "@wall{0.00} a")]))
     add_legend(fig, [("planar response unstable: swirling", [region]),
-                  ("model range: marginal (light grey), outside (dark grey)", [shading]),
-                  ("boundary (interval ends)", [ends]),
-                  ("E_min", [minimum]), ("linear frequencies ν1, ν_a, ν_b", [linear]),
-                  ("current point (click to move)", [current])], location="top_left", click_policy="hide")
+                     ("model range: marginal / outside (greys)", [shading]),
+                     ("boundary (interval ends)", [ends]),
+                     ("E_min", [minimum]), ("linear frequencies ν1, ν_a, ν_b", [linear]),
+                     ("current point (click to move)", [current])], below=True, click_policy="hide")
     return fig
 
 
@@ -146,14 +148,15 @@ def bifurcation_view(session: AppSession) -> pn.Column:
     plane = set_figure(session, x_range, style)
     pick_on_tap(state, plane, with_amplitude=True)
     run, stop = run_buttons(s.compute, s.cancel, s.param.busy)
-    inputs = pn.Row(*(setting_input(settings, n) for n in (*SWEEP_FIELDS[:2], *SET_FIELDS)),
-                    pn.widgets.Checkbox.from_param(settings.param.auto, margin=(30, 10, 0, 10)),
-                    sizing_mode="stretch_width")
+    inputs = pn.FlexBox(*(setting_input(settings, n) for n in (*SWEEP_FIELDS[:2], *SET_FIELDS)),
+                        pn.widgets.Checkbox.from_param(settings.param.auto, width=CHECKBOX_WIDTH, margin=(30, 10, 0, 10)),
+                        sizing_mode="stretch_width")
     progress = pn.Column(*(pn.Row(pn.pane.Markdown(label, width=150, margin=(8, 10, 0, 10),
                                                    styles={"font-size": "0.85em"}), job_progress(job, width=160))
                            for label, job in (("Multipliers, points", s.diagram), ("Bifurcation set", s.set),
                                               ("Track sweep", s.track))), margin=0)
-    status = pn.pane.Markdown(s.param.status, sizing_mode="stretch_width", margin=(0, 10), styles={"font-size": "0.85em"})
+    status = pn.pane.Markdown(s.param.status, sizing_mode="stretch_width", min_width=STATUS_MIN_WIDTH, margin=(0, 10),
+                              styles={"font-size": "0.85em"})
     summary = pn.pane.Markdown(s.param.summary, sizing_mode="stretch_width", margin=(0, 10),
                                styles={"font-size": "0.9em"})
     notes = pn.Card(pn.pane.Markdown(pn.bind(lambda items: "\n".join(f"- {n}" for n in items), s.param.notes),
@@ -166,7 +169,7 @@ def bifurcation_view(session: AppSession) -> pn.Column:
 
     return pn.Column(
         inputs,
-        pn.Row(run, stop, progress, status, sizing_mode="stretch_width"),
+        pn.FlexBox(pn.Row(run, stop, progress), status, sizing_mode="stretch_width"),
         *messages(s),
         summary,
         notes,

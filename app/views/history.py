@@ -7,6 +7,7 @@ from bokeh.layouts import gridplot
 from bokeh.models import ColumnDataSource, DataRange1d, GridPlot
 
 from ..data import coordinates_of
+from ..labels import LABELS
 from .plotting import AxisStyle, color, line_figure
 
 HISTORIES_HEIGHT = 805
@@ -37,6 +38,6 @@ def time_histories(source: ColumnDataSource) -> GridPlot:
         last = name == columns[-1]
         fig = line_figure(source, "t", name, color(name), x_range=t_range, style=style,
                           sizing_mode="stretch_width", height=height + (AXIS_HEIGHT if last else 0),
-                          x_label="t", x_axis=last)
+                          x_label=LABELS.axis("t"), x_axis=last)
         figures.append(fig)
     return gridplot([[f] for f in figures], sizing_mode="stretch_width", toolbar_location="above")

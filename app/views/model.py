@@ -9,14 +9,18 @@ from slosh_core import paper
 from ..examples import EXAMPLES, GuidedExample, apply_example
 from ..session import AppSession
 
+PAPER_TITLE = "Synchronous Hopf-Bifurcation and Damping Osmosis Phenomena of Liquid-Spacecraft Coupled System"
+CITATION = (f"The model is that of the paper *{PAPER_TITLE}* (2000), derived anew from its modal integrals; "
+            "the theory manual, docs/model.md, gives every step and where this model differs from the paper's.")
+
 EQUATIONS = (
     ("Coordinates and wave height (N modes, those of the chosen mode set: 5 in the paper; Y ≡ 0; lengths in d, "
      "time in √(M/k); the modes' shapes ψ_n in the frequency table below)",
      r"$$P = (X,\,q_1,\dots,q_N),\qquad \eta(r,\theta,t) = \sum_{n=1}^{N} q_n(t)\,\psi_n(r,\theta)$$"),
     ("Lagrangian with a configuration-dependent mass matrix",
-     r"$$L = \tfrac12\,\dot P^{\mathsf T}\,\mathbb M(P)\,\dot P - U(P),\qquad "
-     r"\mathbb M(P) = \mathbb M^0 + \mathbb M^1_{j}P_j + \mathbb M^2_{jl}P_jP_l,\qquad "
-     r"U = \tfrac12 P^{\mathsf T}KP + U^4_{ijkl}P_iP_jP_kP_l$$"),
+     r"$$\begin{aligned}L &= \tfrac12\,\dot P^{\mathsf T}\,\mathbb M(P)\,\dot P - U(P),\\ "
+     r"\mathbb M(P) &= \mathbb M^0 + \mathbb M^1_{j}P_j + \mathbb M^2_{jl}P_jP_l,\qquad "
+     r"U = \tfrac12 P^{\mathsf T}KP + U^4_{ijkl}P_iP_jP_kP_l\end{aligned}$$"),
     ("Equations of motion (Euler–Lagrange; the paper's Eq. 23)",
      r"$$\mathbb M(P)\,\ddot P + \Gamma(P)[\dot P,\dot P] + \frac{\partial U}{\partial P} = Q,\qquad "
      r"\Gamma_{ijk} = \partial_k\mathbb M_{ij} - \tfrac12\,\partial_i\mathbb M_{jk}$$"),
@@ -54,15 +58,15 @@ always better.
 """
 
 
-def example_card(session: AppSession, example: GuidedExample) -> pn.Row:
+def example_card(session: AppSession, example: GuidedExample) -> pn.FlexBox:
     """Return a button that applies ``example`` in one click, next to what to look for."""
     button = pn.widgets.Button(label=example.title, width=340, color="light")
     button.on_click(lambda _event: apply_example(session.state, example))
-    return pn.Row(button, pn.pane.Markdown(example.look_for, sizing_mode="stretch_width", margin=(0, 10)),
-                  sizing_mode="stretch_width")
+    return pn.FlexBox(button, pn.pane.Markdown(example.look_for, sizing_mode="stretch_width", min_width=300,
+                                               margin=(0, 10)), sizing_mode="stretch_width")
 
 
-def summary_tables(session: AppSession) -> tuple[pn.pane.Alert, pn.Row]:
+def summary_tables(session: AppSession) -> tuple[pn.pane.Alert, pn.FlexBox]:
     """Return the parameter, frequency and coefficient tables of the current system, and the alert that says
     why there are none, for the view's own column.
 
@@ -74,8 +78,8 @@ def summary_tables(session: AppSession) -> tuple[pn.pane.Alert, pn.Row]:
         return pn.bind(lambda s: None if s is None else getattr(s, name), task.param.result)
 
     options = {"index": False, "sizing_mode": "stretch_width", "float_format": "{:.6g}".format}
-    tables = pn.Row(
-        pn.Column("#### Parameters", pn.pane.DataFrame(table("parameters"), **options), width=330),
+    tables = pn.FlexBox(
+        pn.Column("#### Parameters", pn.pane.DataFrame(table("parameters"), **options), width=560),
         pn.Column("#### Linear and coupled frequencies", pn.pane.DataFrame(table("frequencies"), **options),
                   width=420),
         pn.Column("#### Nonzero coefficients of 𝕄(q)", pn.pane.DataFrame(table("coefficients"), height=420,
@@ -94,17 +98,23 @@ def equation_panes() -> list[pn.viewable.Viewable]:
                          pn.pane.LaTeX(latex, renderer="mathjax", styles={"font-size": "1.05em"}))]
 
 
+def text(markdown: str) -> pn.pane.Markdown:
+    """Return ``markdown`` as a pane as wide as the view, so that it wraps instead of running off its edge."""
+    return pn.pane.Markdown(markdown, sizing_mode="stretch_width")
+
+
 def model_view(session: AppSession) -> pn.Column:
     """Return the model and teaching view (one column: nested ones would draw the same, with more models)."""
     return pn.Column(
-        "## The model",
+        text("## The model"),
+        text(CITATION),
         *equation_panes(),
-        pn.pane.Markdown(PHYSICS, sizing_mode="stretch_width"),
-        "### Guided examples",
-        "One click sets the paper's case and recomputes; the summary line above the plots "
-        "(Simulation tab) lists the tail amplitudes to compare.",
+        text(PHYSICS),
+        text("### Guided examples"),
+        text("One click sets the paper's case and recomputes; the summary line above the plots "
+             "(Simulation tab) lists the tail amplitudes to compare."),
         *(example_card(session, e) for e in EXAMPLES),
-        "## The current system",
+        text("## The current system"),
         *summary_tables(session),
         sizing_mode="stretch_width",
     )

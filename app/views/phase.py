@@ -6,6 +6,7 @@ from __future__ import annotations
 from bokeh.layouts import gridplot
 from bokeh.models import ColumnDataSource, GridPlot
 
+from ..labels import LABELS
 from .plotting import AxisStyle, color, line_figure
 
 PORTRAIT_WIDTH = 330
@@ -23,6 +24,7 @@ def phase_portraits(source: ColumnDataSource, coordinates) -> GridPlot:
     style = AxisStyle()
     pairs = phase_pairs(coordinates)
     height = PORTRAIT_HEIGHTS[0] if len(pairs) <= 2 else PORTRAIT_HEIGHTS[1]
-    figures = [line_figure(source, q, v, color(q), width=PORTRAIT_WIDTH, height=height, x_label=q, style=style)
+    figures = [line_figure(source, q, v, color(q), width=PORTRAIT_WIDTH, height=height, x_label=LABELS.axis(q),
+                           style=style)
                for q, v in pairs]
     return gridplot([[f] for f in figures], toolbar_location="above")

@@ -115,8 +115,9 @@ def line_figure(source: ColumnDataSource, x: str, y: str, color: str, x_range: R
                 x_label: str | None = None, x_axis: bool = True, style: AxisStyle | None = None,
                 **figure_options) -> figure:
     """Return a :func:`bare_figure` drawing column ``y`` against column ``x`` of ``source``, with a hover readout
-    (and an x axis labelled ``x_label`` if ``x_axis``; its grid lines in any case)."""
-    fig = bare_figure(style or AxisStyle(), x_label, LABELS[y], x_axis=x_axis, x_range=x_range or DataRange1d(),
+    (and an x axis labelled ``x_label`` if ``x_axis``; its grid lines in any case); the y axis names ``y`` and its
+    unit."""
+    fig = bare_figure(style or AxisStyle(), x_label, LABELS.axis(y), x_axis=x_axis, x_range=x_range or DataRange1d(),
                       **figure_options)
     add_glyph(fig, source, Line(x=x, y=y, line_color=color, line_width=1.3))
     fig.add_tools(HoverTool(tooltips=[(LABELS[x], f"@{{{x}}}{{0.000}}"), (LABELS[y], f"@{{{y}}}{{0.0000}}")]))

@@ -17,6 +17,8 @@ from ..analyses import COMPARISONS, SWEEP_FIELDS
 from ..labels import LABELS
 from ..session import AppSession
 from .analysis import (
+    CHECKBOX_WIDTH,
+    STATUS_MIN_WIDTH,
     add_legend,
     frequency_figure,
     frequency_range,
@@ -80,16 +82,18 @@ def overlay_lines(name: str, color: str) -> tuple[Line, Line]:
             Line(x="nu", y=f"{name}_unstable", line_color=color, line_width=1.5, line_dash="dotted"))
 
 
-def settings_row(session: AppSession) -> pn.Row:
-    """Return the sweep settings (ν range and step, time per frequency, RK4 step) and the two options."""
+def settings_row(session: AppSession) -> pn.FlexBox:
+    """Return the sweep settings (ν range and step, time per frequency, RK4 step) and the two options, wrapping
+    onto a second line where the tab is narrow."""
     settings, study = session.analysis, session.response
     inputs = [setting_input(settings, name) for name in SWEEP_FIELDS]
-    options = pn.Column(pn.widgets.Checkbox.from_param(study.param.overlay, margin=(2, 10)),
-                        pn.widgets.Checkbox.from_param(settings.param.auto, margin=(2, 10)), margin=(22, 0, 0, 10))
-    return pn.Row(*inputs, options, sizing_mode="stretch_width")
+    options = pn.Column(pn.widgets.Checkbox.from_param(study.param.overlay, width=CHECKBOX_WIDTH, margin=(2, 10)),
+                        pn.widgets.Checkbox.from_param(settings.param.auto, width=CHECKBOX_WIDTH, margin=(2, 10)),
+                        margin=(22, 0, 0, 10))
+    return pn.FlexBox(*inputs, options, sizing_mode="stretch_width")
 
 
-def choices_row(session: AppSession) -> pn.Row:
+def choices_row(session: AppSession) -> pn.FlexBox:
     """Return the one-click comparisons and which amplitudes are plotted (those of the current mode set)."""
     study = session.response
     compare = pn.widgets.RadioButtonGroup.from_param(study.param.compare, options={v: k for k, v in COMPARISONS.items()},
@@ -101,8 +105,8 @@ def choices_row(session: AppSession) -> pn.Row:
     shown = pn.widgets.CheckButtonGroup.from_param(study.param.shown, options=options(), color="primary",
                                                    variant="outline")
     study.param.watch(lambda _event: setattr(shown, "options", options()), "series")
-    return pn.Row(pn.pane.Markdown("**Compare**", margin=(12, 0, 0, 10)), compare,
-                  pn.pane.Markdown("**Plot**", margin=(12, 0, 0, 20)), shown, sizing_mode="stretch_width")
+    return pn.FlexBox(pn.Row(pn.pane.Markdown("**Compare**", margin=(12, 0, 0, 10)), compare),
+                      pn.Row(pn.pane.Markdown("**Plot**", margin=(12, 0, 0, 10)), shown), sizing_mode="stretch_width")
 
 
 def amplitude_plot(session: AppSession, name: str, x_range, style: AxisStyle) -> pn.Column:
@@ -120,14 +124,15 @@ def response_view(session: AppSession) -> pn.Column:
     study = session.response
     x_range, style = frequency_range(session.analysis), frequency_style()
     run, stop = run_buttons(study.compute, study.cancel, study.param.busy)
-    status = pn.pane.Markdown(study.param.status, sizing_mode="stretch_width", margin=(8, 10, 0, 10),
-                              styles={"font-size": "0.9em"})
+    status = pn.pane.Markdown(study.param.status, sizing_mode="stretch_width", min_width=STATUS_MIN_WIDTH,
+                              margin=(8, 10, 0, 10), styles={"font-size": "0.9em"})
     readout = pn.pane.Markdown(study.param.readout, sizing_mode="stretch_width", margin=(0, 10),
                                styles={"font-size": "0.9em"})
     key = pn.pane.Markdown(KEY, sizing_mode="stretch_width", margin=(0, 10), styles={"font-size": "0.8em",
                                                                                      "color": "#555"})
     above = [settings_row(session), choices_row(session),
-             pn.Row(run, stop, job_progress(study.job), status, sizing_mode="stretch_width"), *messages(study), readout]
+             pn.FlexBox(pn.Row(run, stop, job_progress(study.job)), status, sizing_mode="stretch_width"),
+             *messages(study), readout]
     view = pn.Column(*above, key, sizing_mode="stretch_width")
     plots: dict[str, pn.Column] = {}
 

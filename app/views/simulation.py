@@ -11,6 +11,10 @@ from .history import time_histories
 from .phase import PORTRAIT_WIDTH, phase_portraits
 from .tank import tank_view
 
+HISTORIES_MIN_WIDTH = 560
+"""Pixels below which the time histories take the whole width and the portraits go under them: narrower, their
+tens of cycles would merge into solid bands."""
+
 
 def transport(session: AppSession) -> pn.Row:
     """Return play/pause, reset and speed controls of the live run (shown in run-live mode only)."""
@@ -67,7 +71,8 @@ def simulation_view(session: AppSession) -> pn.Column:
     """
     mode = pn.widgets.RadioButtonGroup.from_param(session.state.param.mode, color="primary",
                                                   variant="outline")
-    histories = pn.pane.Bokeh(time_histories(session.source), sizing_mode="stretch_width", min_width=320)
+    histories = pn.pane.Bokeh(time_histories(session.source), sizing_mode="stretch_width",
+                              min_width=HISTORIES_MIN_WIDTH)
     session.param.watch(lambda _event: setattr(histories, "object", time_histories(session.source)), "coordinates")
     tank = tank_view(session)
     shown = pn.widgets.Toggle.from_param(session.tank.param.shown, width=110)
@@ -75,7 +80,6 @@ def simulation_view(session: AppSession) -> pn.Column:
         pn.Row(mode, transport(session), pn.layout.HSpacer(), shown, download(session), sizing_mode="stretch_width"),
         status(session),
         tank.validity,
-        pn.FlexBox(histories, pn.Column(phase_column(session), tank.panel, margin=0), flex_wrap="nowrap",
-                   sizing_mode="stretch_width"),
+        pn.FlexBox(histories, pn.Column(phase_column(session), tank.panel, margin=0), sizing_mode="stretch_width"),
         sizing_mode="stretch_width",
     )
