@@ -42,10 +42,22 @@ def history_columns(result: SimulationResult, rows: slice = slice(None)) -> Colu
     return data
 
 
+def table_csv(title: str, data: Mapping[str, np.ndarray | list], parameters: Mapping[str, SystemParams | None],
+              units: str, model_version: str, notes: tuple[str, ...] = ()) -> str:
+    """Return the columns ``data`` as CSV text under ``#`` lines: ``title`` and the model version, the parameters
+    (one line per entry of ``parameters``: ``''`` for the one set of a single result, else the case it belongs to;
+    None writes ``invalid``), ``units`` and each of ``notes``. Every CSV download of the dashboard is made here."""
+    lines = [f"slosh {title}, model version {model_version}"]
+    for case, params in parameters.items():
+        described = "invalid" if params is None else json.dumps(params.to_dict())
+        lines.append(f"parameters{f' of {case}' if case else ''}: {described}")
+    lines += [f"units: {units}", *notes]
+    header = "".join(f"# {line}\n" for line in lines)
+    frame = pd.DataFrame({k: np.asarray(v) if not isinstance(v, list) else v for k, v in data.items()})
+    return header + frame.to_csv(index=False, float_format="%.10g")
+
+
 def history_csv(data: Mapping[str, np.ndarray], params: SystemParams | None, model_version: str) -> str:
     """Return the columns ``data`` as CSV text, preceded by ``#`` lines naming the model version and parameters."""
-    described = "invalid" if params is None else json.dumps(params.to_dict())
-    header = (f"# slosh time history, model version {model_version}\n"
-              f"# parameters: {described}\n"
-              "# units: lengths in d, time in sqrt(M/k); eta is the wave height at (a, 0)\n")
-    return header + pd.DataFrame({k: np.asarray(v) for k, v in data.items()}).to_csv(index=False, float_format="%.10g")
+    return table_csv("time history", data, {"": params}, "lengths in d, time in sqrt(M/k); eta is the wave height at "
+                     "(a, 0)", model_version)

@@ -14,6 +14,7 @@ from bokeh.plotting import figure
 
 from ..analyses import SET_FIELDS, SWEEP_FIELDS
 from ..curves import radius_column
+from ..exports import multipliers_csv, set_csv, track_csv
 from ..session import AppSession
 from .analysis import (
     CHECKBOX_WIDTH,
@@ -32,6 +33,7 @@ from .analysis import (
     setting_input,
     special_points,
 )
+from .export import csv_button
 from .plotting import AxisStyle, add_glyph, color
 
 PLANAR_COLOR, NONPLANAR_COLOR, SWIRL_COLOR = "#1f4e79", "#d95f0e", "#7b3294"
@@ -164,8 +166,10 @@ def bifurcation_view(session: AppSession) -> pn.Column:
                     title="Notes from the analyses", collapsed=True, sizing_mode="stretch_width",
                     visible=s.param.notes.rx.bool(), margin=(0, 10))
 
-    def caption(text):
-        return pn.pane.Markdown(text, margin=(5, 10, 0, 10), styles={"font-size": "0.9em"})
+    def caption(text, export, filename):
+        return pn.FlexBox(pn.pane.Markdown(text, margin=(5, 10, 0, 10), styles={"font-size": "0.9em"},
+                                           sizing_mode="stretch_width", min_width=STATUS_MIN_WIDTH),
+                          csv_button(export, filename, width=130), flex_wrap="nowrap", sizing_mode="stretch_width")
 
     return pn.Column(
         inputs,
@@ -174,13 +178,16 @@ def bifurcation_view(session: AppSession) -> pn.Column:
         summary,
         notes,
         caption("**Floquet multipliers** of the planar periodic response: it is stable while both blocks stay "
-                "below 1; the nonplanar block crossing 1 is the synchronous Hopf (pitchfork) point."),
+                "below 1; the nonplanar block crossing 1 is the synchronous Hopf (pitchfork) point.",
+                lambda: multipliers_csv(s.diagram.result), "slosh_multipliers.csv"),
         multipliers,
         caption("**Bifurcation track** (Fig. 9): mean polar radii of the nonplanar modes (r2, r5 of the paper's q2, q5) "
-                "in the swirling motion against ν_x, from continuation (lines) and from the up/down sweep (markers)."),
+                "in the swirling motion against ν_x, from continuation (lines) and from the up/down sweep (markers).",
+                lambda: track_csv(s.diagram.result, s.track.result, s.series), "slosh_track.csv"),
         track,
         caption("**Bifurcation set** (Fig. 10): where the planar response is unstable and the liquid swirls, "
-                "for E_ex from the range above; the star is the current (ν_x, E_ex)."),
+                "for E_ex from the range above; the star is the current (ν_x, E_ex).",
+                lambda: set_csv(s.set.result), "slosh_set.csv"),
         pn.pane.Bokeh(plane, sizing_mode="stretch_width"),
         sizing_mode="stretch_width",
     )

@@ -14,6 +14,7 @@ from bokeh.models import HoverTool, Line, MultiLine, Scatter, VStrip
 from bokeh.plotting import figure
 
 from ..analyses import COMPARISONS, SWEEP_FIELDS
+from ..exports import sweeps_csv
 from ..labels import LABELS
 from ..session import AppSession
 from .analysis import (
@@ -32,6 +33,7 @@ from .analysis import (
     setting_input,
     special_points,
 )
+from .export import csv_button
 from .plotting import AxisStyle, add_glyph
 
 STABLE_COLOR, SWIRL_COLOR = "#000000", "#7b3294"
@@ -124,6 +126,8 @@ def response_view(session: AppSession) -> pn.Column:
     study = session.response
     x_range, style = frequency_range(session.analysis), frequency_style()
     run, stop = run_buttons(study.compute, study.cancel, study.param.busy)
+    export = csv_button(lambda: sweeps_csv(study.job.result, study.series), "slosh_sweeps.csv",
+                        label="Download sweeps (CSV)", width=190)
     status = pn.pane.Markdown(study.param.status, sizing_mode="stretch_width", min_width=STATUS_MIN_WIDTH,
                               margin=(8, 10, 0, 10), styles={"font-size": "0.9em"})
     readout = pn.pane.Markdown(study.param.readout, sizing_mode="stretch_width", margin=(0, 10),
@@ -131,7 +135,7 @@ def response_view(session: AppSession) -> pn.Column:
     key = pn.pane.Markdown(KEY, sizing_mode="stretch_width", margin=(0, 10), styles={"font-size": "0.8em",
                                                                                      "color": "#555"})
     above = [settings_row(session), choices_row(session),
-             pn.FlexBox(pn.Row(run, stop, job_progress(study.job)), status, sizing_mode="stretch_width"),
+             pn.FlexBox(pn.Row(run, stop, job_progress(study.job)), status, export, sizing_mode="stretch_width"),
              *messages(study), readout]
     view = pn.Column(*above, key, sizing_mode="stretch_width")
     plots: dict[str, pn.Column] = {}

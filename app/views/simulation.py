@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import io
-
 import panel as pn
 
 from ..session import AppSession
+from .export import csv_button
 from .history import time_histories
 from .phase import PORTRAIT_WIDTH, phase_portraits
 from .tank import tank_view
@@ -40,12 +39,6 @@ def status(session: AppSession) -> pn.Column:
     return pn.Column(alert, summary, sizing_mode="stretch_width")
 
 
-def download(session: AppSession) -> pn.widgets.FileDownload:
-    """Return the button that downloads what the plots show as CSV."""
-    return pn.widgets.FileDownload(callback=lambda: io.StringIO(session.csv()), filename="slosh_history.csv",
-                                   label="Download CSV", color="primary", width=150)
-
-
 def phase_column(session: AppSession) -> pn.Column:
     """Return the choice of phase portraits and the portraits, redrawn when the choice or the coordinates change."""
     choice = pn.widgets.MultiChoice.from_param(session.param.portraits, width=PORTRAIT_WIDTH, margin=(0, 10))
@@ -62,9 +55,10 @@ def phase_column(session: AppSession) -> pn.Column:
 
 def simulation_view(session: AppSession) -> pn.Column:
     """Return the live view: controls on top, time histories left, phase portraits and under them the tank view
-    right, one column as wide as a portrait, so that the histories keep their width from 1024 px screens up (the
-    tank view's validity class under the run's summary; the tank view can be closed); the figures are built
-    again for the coordinates of a run of another mode set.
+    right, one column as wide as a portrait; where the tab leaves the histories less than
+    :data:`HISTORIES_MIN_WIDTH`, that column goes under them (the tank view's validity class under the run's
+    summary; the tank view can be closed); the figures are built again for the coordinates of a run of another
+    mode set.
 
     A flex box, not a Row: with the tank view in a Row, the page built in the lazy tabs never reported itself
     rendered (BokehJS's "document idle"), so it never started.
@@ -77,7 +71,8 @@ def simulation_view(session: AppSession) -> pn.Column:
     tank = tank_view(session)
     shown = pn.widgets.Toggle.from_param(session.tank.param.shown, width=110)
     return pn.Column(
-        pn.Row(mode, transport(session), pn.layout.HSpacer(), shown, download(session), sizing_mode="stretch_width"),
+        pn.FlexBox(pn.Row(mode, transport(session)), pn.Row(shown, csv_button(session.csv, "slosh_history.csv")),
+                   justify_content="space-between", sizing_mode="stretch_width"),
         status(session),
         tank.validity,
         pn.FlexBox(histories, pn.Column(phase_column(session), tank.panel, margin=0), sizing_mode="stretch_width"),
