@@ -1,15 +1,17 @@
 """``panel serve app`` entry point: assembles the page from the session and the views, nothing else."""
 
 import panel as pn
+from bokeh.models import CustomJS
 
 from .session import AppSession
 from .views.bifurcation import bifurcation_view
 from .views.controls import controls
 from .views.model import model_view
+from .views.presentation import BODY_CLASS, PRESENT_CSS, Presentation, asked_in_url, present_toggle
 from .views.response import response_view
 from .views.simulation import simulation_view
 
-pn.extension("mathjax")
+pn.extension("mathjax", raw_css=[PRESENT_CSS])
 
 TITLE = "slosh: liquid-filled tank on a spring–damper mass"
 
@@ -42,19 +44,27 @@ def lazy_tabs(session: AppSession, views=VIEWS) -> pn.Tabs:
     return tabs
 
 
-def build_page(session: AppSession, location=None) -> pn.template.BootstrapTemplate:
-    """Return the page: controls in the sidebar, one tab per view (built when first opened); the open tab
-    travels in the URL of ``location`` (default: the page's) as ``tab``.
+def build_page(session: AppSession, location=None, present: bool = False) -> pn.template.BootstrapTemplate:
+    """Return the page: controls in the sidebar, one tab per view (built when first opened), a presentation-mode
+    toggle in the header (on from the start if ``present``: the sidebar collapsed, the figures restyled, and once
+    the page is shown its text enlarged); the open tab travels in the URL of ``location`` (default: the page's) as
+    ``tab``.
 
     Bootstrap rather than Fast: the Fast design fetches its font from Google, which an offline classroom
     cannot reach. No global busy indicator: every toggle of it re-lays out the page in the browser, which
     takes longer than a run.
     """
+    presentation = Presentation(present=present)
     tabs = lazy_tabs(session)
+    presentation.follow(tabs)
+    tabs.param.watch(lambda _event: presentation.style(tabs), "active")  # a view built on its first opening
     location = location if location is not None else pn.state.location
     if location is not None:
         location.sync(tabs, {"active": "tab"})  # a link opens the tab it was copied on
+    if present and pn.state.curdoc is not None:
+        pn.state.curdoc.js_on_event("document_ready", CustomJS(code=f"document.body.classList.add('{BODY_CLASS}')"))
     return pn.template.BootstrapTemplate(title=TITLE, sidebar=[controls(session.state)], main=[tabs],
+                                         header=[present_toggle(presentation)], collapsed_sidebar=present,
                                          sidebar_width=330, header_background="#1f4e79", busy_indicator=None)
 
 
@@ -63,4 +73,4 @@ if pn.state.served:
     _session.connect()
     pn.state.onload(_session.start)
     with pn.state.curdoc.models.freeze():  # one walk over the page's models instead of one per added root
-        build_page(_session).servable(title=TITLE)
+        build_page(_session, present=asked_in_url(pn.state.session_args)).servable(title=TITLE)
