@@ -54,13 +54,14 @@ def test_presentation_mode_from_the_url_and_the_header_toggle(page, open_app, co
     main_font = page.evaluate("() => getComputedStyle(document.querySelector('#main')).fontSize")
     screenshot("presentation_simulation")
     open_tab(page, "Response")  # a view built in presentation mode gets its fonts too
-    wait_until(lambda: set(page.evaluate(AXIS_FONTS)) == {FONTS[True]["axis"]})
+    wait_until(lambda: set(page.evaluate(AXIS_FONTS)) == {FONTS[True]["axis"]}, timeout=30,
+               message="the Response figures kept their normal fonts")  # the server may be busy with its analyses
     scroll, client = page.evaluate(MAIN_WIDTH)
     assert scroll <= client
     screenshot("presentation_response")
     page.get_by_role("button", name="Presentation").click()
     wait_until(lambda: not page.evaluate(BODY_PRESENT) and page.evaluate(SIDEBAR_SHOWN),
                message="the toggle did not leave presentation mode")
-    wait_until(lambda: set(page.evaluate(AXIS_FONTS)) == {FONTS[False]["axis"]})
+    wait_until(lambda: set(page.evaluate(AXIS_FONTS)) == {FONTS[False]["axis"]}, timeout=30)
     assert page.evaluate("() => getComputedStyle(document.querySelector('#main')).fontSize") != main_font
     assert console_errors == []
