@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import panel as pn
+from bokeh.models import GridPlot
 
 from ..session import AppSession
 from .export import csv_button
@@ -53,6 +54,15 @@ def phase_column(session: AppSession) -> pn.Column:
                      width=PORTRAIT_WIDTH + 30)
 
 
+def flexible_histories(session: AppSession) -> GridPlot:
+    """Return the time histories of the session's source as an item of the view's flex box: as wide as the tab
+    leaves them beside the portraits, and at least :data:`HISTORIES_MIN_WIDTH` (their grid is the box's item, the
+    pane around it lays nothing out)."""
+    grid = time_histories(session.source)
+    grid.styles = {"flex": f"1 1 {HISTORIES_MIN_WIDTH}px", "min-width": f"{HISTORIES_MIN_WIDTH}px"}
+    return grid
+
+
 def simulation_view(session: AppSession) -> pn.Column:
     """Return the live view: controls on top, time histories left, phase portraits and under them the tank view
     right, one column as wide as a portrait; where the tab leaves the histories less than
@@ -65,9 +75,8 @@ def simulation_view(session: AppSession) -> pn.Column:
     """
     mode = pn.widgets.RadioButtonGroup.from_param(session.state.param.mode, color="primary",
                                                   variant="outline")
-    histories = pn.pane.Bokeh(time_histories(session.source), sizing_mode="stretch_width",
-                              min_width=HISTORIES_MIN_WIDTH)
-    session.param.watch(lambda _event: setattr(histories, "object", time_histories(session.source)), "coordinates")
+    histories = pn.pane.Bokeh(flexible_histories(session), sizing_mode="stretch_width")
+    session.param.watch(lambda _event: setattr(histories, "object", flexible_histories(session)), "coordinates")
     tank = tank_view(session)
     shown = pn.widgets.Toggle.from_param(session.tank.param.shown, width=110)
     return pn.Column(
