@@ -80,7 +80,7 @@ def simulation_view(session: AppSession) -> pn.Column:
     tank = tank_view(session)
     shown = pn.widgets.Toggle.from_param(session.tank.param.shown, width=110)
     return pn.Column(
-        pn.FlexBox(pn.Row(mode, transport(session)), pn.Row(shown, csv_button(session.csv, "slosh_history.csv")),
+        pn.FlexBox(mode, transport(session), pn.Row(shown, csv_button(session.csv, "slosh_history.csv")),
                    justify_content="space-between", sizing_mode="stretch_width"),
         status(session),
         tank.validity,

@@ -41,6 +41,12 @@ def test_no_tab_overflows_the_main_area(page, open_app, console_errors, screensh
         open_tab(page, name)
         widths[name] = page.evaluate(MAIN_WIDTH)
         screenshot(f"{name.split()[0].lower()}_{width}")
+    open_tab(page, "Simulation")
+    page.get_by_text("run live").click()  # the transport controls show
+    page.get_by_text("Speed").first.wait_for(state="visible")
+    page.mouse.move(width - 10, height - 10)  # no tooltip
+    time.sleep(1.0)
+    widths["Simulation, run live"] = page.evaluate(MAIN_WIDTH)
     assert {name: scroll for name, (scroll, client) in widths.items() if scroll > client} == {}, widths
     assert console_errors == []
 
