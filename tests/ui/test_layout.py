@@ -43,7 +43,7 @@ def test_no_tab_overflows_the_main_area(page, open_app, console_errors, screensh
         screenshot(f"{name.split()[0].lower()}_{width}")
     open_tab(page, "Simulation")
     page.get_by_text("run live").click()  # the transport controls show
-    page.get_by_text("Speed").first.wait_for(state="visible")
+    page.get_by_text("⟲ Reset").wait_for(state="visible")
     page.mouse.move(width - 10, height - 10)  # no tooltip
     time.sleep(1.0)
     widths["Simulation, run live"] = page.evaluate(MAIN_WIDTH)
