@@ -5,7 +5,8 @@ Columns are those of :mod:`app.data` and of the analyses: ``t`` (time, units of 
 of d) and the velocities ``dX``, ``dq1`` … (units of d per √(M/k)). A mode is slosh_core's
 ``(m, n, 'cos' | 'sin')``, the free-surface shape ``J_m(k_mn r) cos(mθ)`` or ``sin(mθ)``. The tank is pushed
 along x, so the cos modes move in the plane of the excitation (planar) and the sin modes across it
-(nonplanar); m = 0 is axisymmetric. No Panel import.
+(nonplanar); m = 0 is axisymmetric. Axis labels carry the unit (``LABELS.axis('q1') == 'q1 (d)'``); the parameter
+table's symbols, meanings and units are :data:`PARAMETERS`. No Panel import.
 """
 
 from __future__ import annotations
