@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import io
-
 import panel as pn
+from bokeh.models import GridPlot
 
 from ..session import AppSession
+from .export import csv_button
 from .history import time_histories
 from .lesson import lesson_note
 from .phase import PORTRAIT_WIDTH, phase_portraits
@@ -30,6 +30,11 @@ def play_button(session: AppSession) -> pn.widgets.Button:
     session.live.param.watch(relabel, "playing")
     button.on_click(lambda _event: session.live.pause() if session.live.playing else session.live.play())
     return button
+
+
+HISTORIES_MIN_WIDTH = 560
+"""Pixels below which the time histories take the whole width and the portraits go under them: narrower, their
+tens of cycles would merge into solid bands."""
 
 
 def transport(session: AppSession) -> pn.Row:
@@ -56,12 +61,6 @@ def status(session: AppSession) -> pn.Column:
     return pn.Column(alert, lesson_note(session), summary, sizing_mode="stretch_width")
 
 
-def download(session: AppSession) -> pn.widgets.FileDownload:
-    """Return the button that downloads what the plots show as CSV."""
-    return pn.widgets.FileDownload(callback=lambda: io.StringIO(session.csv()), filename="slosh_history.csv",
-                                   label="Download CSV", color="primary", width=150)
-
-
 def phase_column(session: AppSession) -> pn.Column:
     """Return the choice of phase portraits and the portraits, redrawn when the choice or the coordinates change."""
     choice = pn.widgets.MultiChoice.from_param(session.param.portraits, width=PORTRAIT_WIDTH, margin=(0, 10))
@@ -76,26 +75,36 @@ def phase_column(session: AppSession) -> pn.Column:
                      width=PORTRAIT_WIDTH + 30)
 
 
+def flexible_histories(session: AppSession) -> GridPlot:
+    """Return the time histories of the session's source as an item of the view's flex box: as wide as the tab
+    leaves them beside the portraits, and at least :data:`HISTORIES_MIN_WIDTH` (their grid is the box's item, the
+    pane around it lays nothing out)."""
+    grid = time_histories(session.source)
+    grid.styles = {"flex": f"1 1 {HISTORIES_MIN_WIDTH}px", "min-width": f"{HISTORIES_MIN_WIDTH}px"}
+    return grid
+
+
 def simulation_view(session: AppSession) -> pn.Column:
     """Return the live view: controls on top, time histories left, phase portraits and under them the tank view
-    right, one column as wide as a portrait, so that the histories keep their width from 1024 px screens up (the
-    tank view's validity class under the run's summary; the tank view can be closed); the figures are built
-    again for the coordinates of a run of another mode set.
+    right, one column as wide as a portrait; where the tab leaves the histories less than
+    :data:`HISTORIES_MIN_WIDTH`, that column goes under them (the tank view's validity class under the run's
+    summary; the tank view can be closed); the figures are built again for the coordinates of a run of another
+    mode set.
 
     A flex box, not a Row: with the tank view in a Row, the page built in the lazy tabs never reported itself
     rendered (BokehJS's "document idle"), so it never started.
     """
     mode = pn.widgets.RadioButtonGroup.from_param(session.state.param.mode, color="primary",
                                                   variant="outline")
-    histories = pn.pane.Bokeh(time_histories(session.source), sizing_mode="stretch_width", min_width=320)
-    session.param.watch(lambda _event: setattr(histories, "object", time_histories(session.source)), "coordinates")
+    histories = pn.pane.Bokeh(flexible_histories(session), sizing_mode="stretch_width")
+    session.param.watch(lambda _event: setattr(histories, "object", flexible_histories(session)), "coordinates")
     tank = tank_view(session)
     shown = pn.widgets.Toggle.from_param(session.tank.param.shown, width=110)
     return pn.Column(
-        pn.Row(mode, transport(session), pn.layout.HSpacer(), shown, download(session), sizing_mode="stretch_width"),
+        pn.FlexBox(mode, transport(session), pn.Row(shown, csv_button(session.csv, "slosh_history.csv")),
+                   justify_content="space-between", sizing_mode="stretch_width"),
         status(session),
         tank.validity,
-        pn.FlexBox(histories, pn.Column(phase_column(session), tank.panel, margin=0), flex_wrap="nowrap",
-                   sizing_mode="stretch_width"),
+        pn.FlexBox(histories, pn.Column(phase_column(session), tank.panel, margin=0), sizing_mode="stretch_width"),
         sizing_mode="stretch_width",
     )
