@@ -33,6 +33,7 @@ from .analyses import AnalysisSettings
 from .coordinates import nonplanar_coordinates
 from .data import empty_columns, history_columns, history_csv
 from .jobs import analysis_executor
+from .labels import LABELS
 from .links import clean_query
 from .live import Clock, LiveChunk, LiveRunner
 from .model_tables import model_summary
@@ -77,7 +78,7 @@ def live_rows(dt: float) -> int:
 def describe_run(result: SimulationResult, elapsed: float | None) -> str:
     """Return a one-line description of a finished run: span, samples, time taken, tail amplitudes."""
     tail = result.tail_max()
-    amplitudes = ", ".join(f"|{k}| = {tail[k]:.4f}" for k in (*result.dof_names, "eta"))
+    amplitudes = ", ".join(f"|{LABELS[k]}| = {tail[k]:.4f}" for k in (*result.dof_names, "eta"))
     took = "" if elapsed is None else f", computed in {1000 * elapsed:.0f} ms"
     stride = result.t[1] - result.t[0] if len(result.t) > 1 else result.dt
     return (f"t = {result.t[0]:g} … {result.t[-1]:g}, {len(result.t)} samples (every {stride:g}){took}. "

@@ -147,11 +147,11 @@ def test_invalid_input_shows_the_message_not_a_plot(session):
     view = simulation_view(session)
     alert = next(iter(view.select(pn.pane.Alert)))
     assert not alert.visible
-    session.state.baffle_w = 2.0  # system A's radius is 1.55 cm
-    assert "baffle_w" in session.message and "1.55" in session.message
+    session.state.param.update(baffle_w=1.5, d=2.0)  # a tank of radius 1 cm under a 1.5 cm ring
+    assert "baffle_w = 1.5" in session.message and "[0, 1)" in session.message
     assert alert.visible and "baffle_w" in alert.object
     assert len(session.source.data["t"]) == 0
-    session.state.baffle_w = 1.0
+    session.state.d = 3.1
     assert session.message == "" and not alert.visible
     assert_source_is(session.source, expected(session.state))
 
@@ -270,7 +270,7 @@ def test_invalid_input_pauses_the_live_run_with_the_message(session, clock):
     session.state.mode = "run live"
     session.live.play()
     clock.fire()
-    session.state.baffle_w = 2.0
+    session.state.param.update(baffle_w=1.5, d=2.0)  # a tank of radius 1 cm under a 1.5 cm ring
     assert "baffle_w" in session.message
     clock.fire()
     assert not session.live.playing and "baffle_w" in session.live.error
@@ -315,7 +315,7 @@ def test_model_tables_come_from_slosh_core(session):
 
 
 def test_model_view_reports_invalid_parameters(session):
-    session.state.baffle_D = 5.0  # deeper than the liquid (h = 3 cm)
+    session.state.param.update(baffle_D=3.0, h=2.0)  # deeper than the liquid
     assert session.model.result is None and "baffle_D" in session.model.error
 
 

@@ -342,7 +342,7 @@ def test_bad_settings_show_slosh_cores_message(session):
 
 def test_invalid_parameters_show_their_message(session):
     session.show_view("Response")
-    session.state.baffle_w = 2.0  # wider than the tank's radius
+    session.state.param.update(baffle_w=1.5, d=2.0)  # wider than the tank's radius
     assert "baffle_w" in session.response.message
     assert session.response.job.status == "done"  # nothing new started
 
