@@ -4,6 +4,7 @@ import panel as pn
 from bokeh.models import CustomJS
 
 from .links import allow_link_digits
+from .prewarm import prewarm
 from .session import AppSession
 from .views.bifurcation import bifurcation_view
 from .views.controls import controls
@@ -74,6 +75,7 @@ def build_page(session: AppSession, location=None, present: bool = False) -> pn.
 
 if pn.state.served:
     allow_link_digits()  # before Panel reads the link (app.links)
+    prewarm()  # once per process: the presets' opening analyses (app.prewarm)
     _session = AppSession()
     _session.connect()
     pn.state.onload(_session.start)

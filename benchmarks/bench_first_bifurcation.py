@@ -4,8 +4,9 @@ Chromium.
     python benchmarks/bench_first_bifurcation.py            # presets A and B, 1400 × 900 (about a minute)
 
 "Warm" means what a classroom server is after its first visitor: ``panel serve app`` on 127.0.0.1 has served one
-page (the Simulation tab), so the kernels are loaded; the results cache (a fresh folder) and the server's shared
-stability results hold nothing, so every analysis of the tab is computed. For each preset a new page opens on the
+page (the Simulation tab), so the kernels are loaded, and its prewarm (app.prewarm) has computed the presets'
+opening analyses; the results cache is a fresh folder. The third page (System B with the large damper) is not
+prewarmed: every analysis of its tab is computed. For each preset a new page opens on the
 Simulation tab with that preset in its URL, then the Bifurcation tab is clicked, and the time is taken until its
 status says each analysis is done: the periodic response and special points, the bifurcation set, the track
 sweep, and the validity shading of the plane (computed last). Target (issue 14): the view in ≤ 3 s.
@@ -59,17 +60,19 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["SLOSH_CACHE_DIR"] = str(Path(tmp) / "results")
+        os.environ["SLOSH_PREWARM"] = "1"  # the server as deployed (app.prewarm)
         server = serve("app", log_path=Path(tmp) / "server.log")
         try:
             with sync_playwright() as p:
                 browser = p.chromium.launch(executable_path=os.environ.get("SLOSH_CHROMIUM", "/usr/bin/chromium"),
                                             args=CHROMIUM_ARGS)
                 warm = open_page(browser, server.url("/app"))
-                warm.wait_for_timeout(5000)  # the worker pool's warm-up loads the kernels
+                warm.wait_for_timeout(20_000)  # the warm-up loads the kernels, the prewarm computes its pages
                 warm.close()
-                for preset in ("A", "B"):
+                for preset, query in (("A", "preset=A"), ("B", "preset=B"), ("B, ζ_x 0.15 (not prewarmed)",
+                                                                              "preset=B&zeta_x=0.15")):
                     print(f"preset {preset}:")
-                    times = first_view(browser, server.url("/app") + f"?preset={preset}")
+                    times = first_view(browser, server.url("/app") + f"?{query}")
                     print("  " + ", ".join(f"{name} {seconds:.2f} s" for name, seconds in times.items()))
                     drawn = max(times["special points"], times["set"])
                     print(f"  first view (special points and set drawn): {drawn:.2f} s  (target ≤ 3 s: "

@@ -32,9 +32,11 @@ def free_port() -> int:
 
 
 def venv_env(**overrides: str) -> dict[str, str]:
-    """Return os.environ with this interpreter's bin directory first on PATH, plus `overrides`."""
+    """Return os.environ with this interpreter's bin directory first on PATH, the server's prewarm off unless the
+    environment says otherwise, plus `overrides`."""
     env = dict(os.environ)
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
+    env.setdefault("SLOSH_PREWARM", "0")  # test servers compute only what each test asks for (app.prewarm)
     env.update(overrides)
     return env
 
