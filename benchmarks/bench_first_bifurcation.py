@@ -15,6 +15,7 @@ sweep, and the validity shading of the plane (computed last). Target (issue 14):
 from __future__ import annotations
 
 import os
+import re
 import sys
 import tempfile
 import time
@@ -27,9 +28,9 @@ from tests.servers import serve  # noqa: E402
 
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-DONE = {"special points": "Periodic response, multipliers, special points: computed",
-        "set": "Bifurcation set: computed", "track sweep": "Sweep for the track: computed",
-        "shading": "Model validity over the plane: computed"}
+DONE = {name: re.compile(f"^{what}: (computed|from the cache)") for name, what in (
+    ("special points", "Periodic response, multipliers, special points"), ("set", "Bifurcation set"),
+    ("track sweep", "Sweep for the track"), ("shading", "Model validity over the plane"))}
 
 
 def open_page(browser, url: str):
