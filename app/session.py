@@ -9,6 +9,10 @@
   describes what the plots show.
 - The Response and Bifurcation tabs' analyses (:mod:`app.studies`) run in the analysis pool
   (:mod:`app.jobs`) and only while their tab is open (:meth:`AppSession.show_view`).
+- ``placeholder`` holds one point at (0, 0) while the history source has no rows (before the first run, after a
+  reset, when the input is invalid) and none otherwise: the live view's figures count it for their automatic
+  ranges (:func:`app.views.history.hold_ranges`), which BokehJS could not otherwise set (it warned "could not set
+  initial ranges" at every repaint of a figure without data, 27–171 times per page).
 - ``coordinates`` are those of the model whose history the plots show (``SimulationResult.dof_names``, so
   ``build_model``'s): a run of another mode set brings its own, and the views rebuild their figures for them.
 - :meth:`connect` puts the parameters and analysis settings in the URL and stops the background work when the
@@ -49,6 +53,10 @@ from .studies import ResponseStudy, StabilityStudy
 from .tank import TankFeed
 
 log = logging.getLogger(__name__)
+
+PLACEHOLDER = {"x": [0.0], "y": [0.0]}
+"""The point the figures' automatic ranges hold while there is no history (see the module docstring)."""
+NO_PLACEHOLDER = {"x": [], "y": []}
 
 LIVE_WINDOW = 300.0
 """Nondimensional time the live plots keep (about forty excitation periods)."""
@@ -116,6 +124,7 @@ class AppSession(param.Parameterized):
         self._default_portraits: list[str] = []
         self._show_coordinates(self.state.dof_names(), self.state.modes())
         self.source = ColumnDataSource(empty_columns(self.coordinates))
+        self.placeholder = ColumnDataSource(dict(PLACEHOLDER))
         self._started = False
         self._closed = False
         self._link_problem = ""
@@ -186,7 +195,7 @@ class AppSession(param.Parameterized):
     def restart_live(self) -> None:
         """Return the live run to its initial conditions and clear the plots."""
         self.live.reset()
-        self.source.data = empty_columns(self.coordinates)
+        self._clear_history()
 
     def csv(self) -> str:
         """Return what the plots show as CSV text (with the current parameters in its header)."""
@@ -248,7 +257,7 @@ class AppSession(param.Parameterized):
             if shown:
                 self._show_history(result, history_columns(result))
             else:
-                self.source.data = empty_columns(self.coordinates)
+                self._clear_history()
             self.summary = describe_run(result, self.recompute.elapsed) if shown else ""
             self._refresh_message()
 
@@ -272,11 +281,22 @@ class AppSession(param.Parameterized):
     def _show_history(self, result: SimulationResult, columns: dict) -> None:
         """Show ``columns`` of ``result``. A result of other coordinates comes in a new source, for the figures the
         views build for them: the old figures keep the old one, so no figure ever lacks a column it draws."""
+        self._hold_placeholder(len(columns["t"]) == 0)
         if tuple(result.dof_names) == self.coordinates:
             self.source.data = columns
             return
         self.source = ColumnDataSource(columns)
         self._show_coordinates(result.dof_names, result.params.modes)
+
+    def _clear_history(self) -> None:
+        """Empty the plots (their ranges then hold the placeholder)."""
+        self._hold_placeholder(True)
+        self.source.data = empty_columns(self.coordinates)
+
+    def _hold_placeholder(self, held: bool) -> None:
+        """Put the placeholder point in (``held``) or take it out, sending nothing if it already is."""
+        if held != bool(len(self.placeholder.data["x"])):
+            self.placeholder.data = dict(PLACEHOLDER if held else NO_PLACEHOLDER)
 
     def _show_coordinates(self, dof_names: tuple[str, ...], modes) -> None:
         """Take the coordinates ``dof_names`` (of a model with ``modes``). The portraits offered are theirs; a

@@ -4,7 +4,8 @@ linked time axis (the paper's Fig. 2 a–g for its five modes)."""
 from __future__ import annotations
 
 from bokeh.layouts import gridplot
-from bokeh.models import ColumnDataSource, DataRange1d, GridPlot
+from bokeh.models import ColumnDataSource, DataRange1d, GlyphRenderer, GridPlot, Scatter
+from bokeh.plotting import figure
 
 from ..data import coordinates_of
 from .plotting import AxisStyle, color, line_figure
@@ -26,9 +27,23 @@ def panel_height(count: int) -> int:
     return max(MIN_PANEL_HEIGHT, round(HISTORIES_HEIGHT / count))
 
 
-def time_histories(source: ColumnDataSource) -> GridPlot:
+def hold_ranges(fig: figure, placeholder: ColumnDataSource | None) -> figure:
+    """Make ``fig``'s automatic ranges count the points of ``placeholder`` (the session's: a point at (0, 0) while
+    its history is empty, none otherwise), drawn by an invisible glyph; return ``fig``.
+
+    Without a point to count, BokehJS finds no bounds for an empty figure's ranges and warns "could not set initial
+    ranges" at every repaint until the first run's data comes. The glyph goes in the plot area's ``center``
+    renderers, not ``renderers``: those are what the figure draws from the history, which the tools (hover) and
+    tests read.
+    """
+    if placeholder is not None:
+        fig.center.append(GlyphRenderer(data_source=placeholder, glyph=Scatter(x="x", y="y", size=0), visible=False))
+    return fig
+
+
+def time_histories(source: ColumnDataSource, placeholder: ColumnDataSource | None = None) -> GridPlot:
     """Return the stacked time histories of every coordinate in ``source`` and of η; they share one t range, so
-    they pan and zoom together."""
+    they pan and zoom together; their ranges hold ``placeholder`` (:func:`hold_ranges`)."""
     t_range, style = DataRange1d(range_padding=0), AxisStyle()
     columns = plotted_columns(coordinates_of(source.data))
     height = panel_height(len(columns))
@@ -38,6 +53,6 @@ def time_histories(source: ColumnDataSource) -> GridPlot:
         fig = line_figure(source, "t", name, color(name), x_range=t_range, style=style,
                           sizing_mode="stretch_width", height=height + (AXIS_HEIGHT if last else 0),
                           x_label="t", x_axis=last)
-        figures.append(fig)
+        figures.append(hold_ranges(fig, placeholder))
     return gridplot([[f] for f in figures], sizing_mode="stretch_width", toolbar_location="above",
                     toolbar_options={"logo": None})  # said once: a figure without one made Bokeh warn of competing logos

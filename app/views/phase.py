@@ -6,6 +6,7 @@ from __future__ import annotations
 from bokeh.layouts import gridplot
 from bokeh.models import ColumnDataSource, GridPlot
 
+from .history import hold_ranges
 from .plotting import AxisStyle, color, line_figure
 
 PORTRAIT_WIDTH = 330
@@ -18,11 +19,12 @@ def phase_pairs(coordinates) -> tuple[tuple[str, str], ...]:
     return tuple((name, f"d{name}") for name in coordinates)
 
 
-def phase_portraits(source: ColumnDataSource, coordinates) -> GridPlot:
-    """Return the phase portraits of ``coordinates`` drawn from ``source``, one above the other."""
+def phase_portraits(source: ColumnDataSource, coordinates, placeholder: ColumnDataSource | None = None) -> GridPlot:
+    """Return the phase portraits of ``coordinates`` drawn from ``source``, one above the other, their ranges
+    holding ``placeholder`` (:func:`~.history.hold_ranges`)."""
     style = AxisStyle()
     pairs = phase_pairs(coordinates)
     height = PORTRAIT_HEIGHTS[0] if len(pairs) <= 2 else PORTRAIT_HEIGHTS[1]
-    figures = [line_figure(source, q, v, color(q), width=PORTRAIT_WIDTH, height=height, x_label=q, style=style)
-               for q, v in pairs]
+    figures = [hold_ranges(line_figure(source, q, v, color(q), width=PORTRAIT_WIDTH, height=height, x_label=q,
+                                       style=style), placeholder) for q, v in pairs]
     return gridplot([[f] for f in figures], toolbar_location="above", toolbar_options={"logo": None})

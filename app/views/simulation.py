@@ -68,7 +68,8 @@ def phase_column(session: AppSession) -> pn.Column:
     portraits = pn.pane.Bokeh()
 
     def draw(*_events):
-        portraits.object = phase_portraits(session.source, session.portraits) if session.portraits else None
+        chosen = session.portraits
+        portraits.object = phase_portraits(session.source, chosen, session.placeholder) if chosen else None
 
     draw()
     session.param.watch(draw, ["portraits", "coordinates"])
@@ -87,8 +88,10 @@ def simulation_view(session: AppSession) -> pn.Column:
     """
     mode = pn.widgets.RadioButtonGroup.from_param(session.state.param.mode, color="primary",
                                                   variant="outline")
-    histories = pn.pane.Bokeh(time_histories(session.source), sizing_mode="stretch_width", min_width=320)
-    session.param.watch(lambda _event: setattr(histories, "object", time_histories(session.source)), "coordinates")
+    histories = pn.pane.Bokeh(time_histories(session.source, session.placeholder), sizing_mode="stretch_width",
+                              min_width=320)
+    session.param.watch(lambda _event: setattr(histories, "object", time_histories(session.source, session.placeholder)),
+                        "coordinates")
     tank = tank_view(session)
     shown = pn.widgets.Toggle.from_param(session.tank.param.shown, width=110)
     return pn.Column(
