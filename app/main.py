@@ -6,6 +6,7 @@ from .session import AppSession
 from .views.bifurcation import bifurcation_view
 from .views.controls import controls
 from .views.model import model_view
+from .views.page_hooks import install_page_hooks
 from .views.response import response_view
 from .views.simulation import simulation_view
 
@@ -65,5 +66,6 @@ if pn.state.served:
     _session = AppSession()
     _session.connect()
     pn.state.onload(_session.start)
+    install_page_hooks(pn.state.curdoc)
     with pn.state.curdoc.models.freeze():  # one walk over the page's models instead of one per added root
         build_page(_session).servable(title=TITLE)

@@ -12,6 +12,7 @@ from app.runner import run_inline
 from app.session import AppSession
 from app.testing import ManualClock, ManualExecutor
 from app.views.lesson import lesson_note
+from app.views.page_hooks import HERE
 
 pytestmark = pytest.mark.usefixtures("isolated_app")
 NAMES = [name for name, _ in VIEWS]
@@ -107,3 +108,56 @@ def test_the_live_run_starts_on_play_only_and_pauses_on_another_tab(quiet_sessio
     assert s.live.playing
     button.clicks += 1
     assert not s.live.playing
+
+
+def test_a_hidden_page_pauses_the_live_run_until_play(quiet_session):
+    s = quiet_session
+    from app.views.page_hooks import PAUSE_ON_HIDE, pause_when_hidden
+    from app.views.simulation import play_button, transport
+
+    assert [b for b in transport(s).select(pn.widgets.Button) if PAUSE_ON_HIDE in b.css_classes]  # on the page
+    play, hidden = play_button(s), pause_when_hidden(s)
+    assert not hidden.visible
+    s.state.mode = "run live"
+    play.clicks += 1
+    assert s.live.playing
+    hidden.clicks += 1  # what the page does when it is hidden (page_hidden.js)
+    assert not s.live.playing and play.label == "▶ Play" and "paused" in s.summary
+    play.clicks += 1
+    assert s.live.playing
+
+
+def test_the_page_runs_its_scripts_when_ready():
+    from bokeh.document import Document
+
+    from app.views.page_hooks import SCRIPTS, install_page_hooks
+
+    doc = Document()
+    install_page_hooks(doc)
+    [callbacks] = doc.callbacks.js_event_callbacks.values()
+    assert list(doc.callbacks.js_event_callbacks) == ["document_ready"]
+    assert [cb.code for cb in callbacks] == [(HERE / name).read_text(encoding="utf-8") for name in SCRIPTS]
+
+
+def test_the_live_figures_ranges_hold_a_point_while_there_is_no_history(session):
+    from app.views.history import time_histories
+    from app.views.phase import phase_portraits
+
+    s = AppSession(executor=ManualExecutor(), dispatch=run_inline, clock=ManualClock())
+    assert s.placeholder.data == {"x": [0.0], "y": [0.0]}  # before the first run
+    s.close()
+    figures = [fig for grid in (time_histories(session.source, session.placeholder),
+                                phase_portraits(session.source, session.portraits, session.placeholder))
+               for fig, *_ in grid.children]
+    for fig in figures:  # drawn by an invisible glyph among the plot area's renderers, not the figure's own
+        [anchor] = [r for r in fig.center if getattr(r, "data_source", None) is session.placeholder]
+        assert not anchor.visible and session.placeholder not in {r.data_source for r in fig.renderers}
+    assert session.placeholder.data == {"x": [], "y": []}  # the first run has come
+    session.state.mode = "run live"
+    assert session.placeholder.data == {"x": [0.0], "y": [0.0]} and len(session.source.data["t"]) == 0
+    session.live.play()
+    session.live.tick()
+    assert session.placeholder.data == {"x": [], "y": []} and len(session.source.data["t"]) > 0
+    session.state.mode = "recompute"
+    session.state.baffle_w = 2.0  # wider than the radius: refused, no history to show
+    assert session.placeholder.data == {"x": [0.0], "y": [0.0]} and len(session.source.data["t"]) == 0

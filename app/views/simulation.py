@@ -9,6 +9,7 @@ import panel as pn
 from ..session import AppSession
 from .history import time_histories
 from .lesson import lesson_note
+from .page_hooks import pause_when_hidden
 from .phase import PORTRAIT_WIDTH, phase_portraits
 from .tank import tank_view
 
@@ -39,7 +40,7 @@ def transport(session: AppSession) -> pn.Row:
     reset.on_click(lambda _event: session.restart_live())
     speed = pn.widgets.FloatSlider.from_param(session.state.param.speed, step=1.0, width=220)
     live = pn.bind(lambda mode: mode == "run live", session.state.param.mode)
-    return pn.Row(play, reset, speed, visible=live)
+    return pn.Row(play, reset, speed, pause_when_hidden(session), visible=live)
 
 
 def status(session: AppSession) -> pn.Column:
