@@ -118,6 +118,15 @@ def console_errors(page) -> list[str]:
 
 
 @pytest.fixture
+def bokeh_warnings(page) -> list[str]:
+    """Collect the warnings BokehJS logs (``[bokeh 3.x] …``), from before the page loads."""
+    warnings: list[str] = []
+    page.on("console", lambda message: warnings.append(message.text)
+            if message.type == "warning" and message.text.startswith("[bokeh") else None)
+    return warnings
+
+
+@pytest.fixture
 def open_app(page, panel_server, console_errors):
     """Return a function that loads `path` (default the app) and returns once it is connected and rendered."""
 
