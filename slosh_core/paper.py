@@ -15,8 +15,11 @@ from .params import SystemParams, preset
 from .sweeps.algorithm import SweepSettings, frequency_grid
 
 TITLE = "Synchronous Hopf-Bifurcation and Damping Osmosis Phenomena of Liquid-Spacecraft Coupled System"
-"""The reference paper's title. Our copy (a text typed from a scan) names neither its authors nor its year or
-venue, so slosh cites it by title alone."""
+"""The reference paper's title."""
+
+PUBLISHED = "American Institute of Aeronautics and Astronautics, 2000"
+"""Where and when, as our copy's copyright line gives it ("Copyright © 2000 by the authors. Published by the
+American Institute of Aeronautics and Astronautics"); the authors' names are not legible in it."""
 
 
 class PrintedFrequencies(NamedTuple):

@@ -159,5 +159,5 @@ def test_the_live_figures_ranges_hold_a_point_while_there_is_no_history(session)
     session.live.tick()
     assert session.placeholder.data == {"x": [], "y": []} and len(session.source.data["t"]) > 0
     session.state.mode = "recompute"
-    session.state.baffle_w = 2.0  # wider than the radius: refused, no history to show
+    session.state.param.update(baffle_w=1.5, d=2.0)  # a ring wider than the radius: refused, no history to show
     assert session.placeholder.data == {"x": [0.0], "y": [0.0]} and len(session.source.data["t"]) == 0

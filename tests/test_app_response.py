@@ -147,6 +147,13 @@ def test_the_curves_fill_in_while_the_sweep_runs(session, monkeypatch):
     assert session.response.job.preview is None
 
 
+def test_the_servers_work_budget_refuses_a_sweep_with_its_message(session, monkeypatch):
+    monkeypatch.setenv("SLOSH_MAX_LANE_STEPS", "1000")
+    session.show_view("Response")
+    assert session.response.job.status == "failed"
+    assert "lane-steps" in session.response.message and "max_lane_steps = 1e+03" in session.response.message
+
+
 def test_second_request_hits_the_cache(monkeypatch, tmp_path):
     calls = []
     advance = core_sweep.advance_lanes
@@ -335,7 +342,7 @@ def test_bad_settings_show_slosh_cores_message(session):
 
 def test_invalid_parameters_show_their_message(session):
     session.show_view("Response")
-    session.state.baffle_w = 2.0  # wider than the tank's radius
+    session.state.param.update(baffle_w=1.5, d=2.0)  # wider than the tank's radius
     assert "baffle_w" in session.response.message
     assert session.response.job.status == "done"  # nothing new started
 

@@ -14,9 +14,12 @@ from bokeh.plotting import figure
 
 from ..analyses import SET_FIELDS, SWEEP_FIELDS
 from ..curves import radius_column
+from ..exports import multipliers_csv, set_csv, track_csv
 from ..session import AppSession
 from .analysis import (
+    CHECKBOX_WIDTH,
     NU_COLOR,
+    STATUS_MIN_WIDTH,
     add_legend,
     frequency_figure,
     frequency_range,
@@ -30,6 +33,7 @@ from .analysis import (
     setting_input,
     special_points,
 )
+from .export import csv_button
 from .plotting import AxisStyle, add_glyph, color
 
 PLANAR_COLOR, NONPLANAR_COLOR, SWIRL_COLOR = "#1f4e79", "#d95f0e", "#7b3294"
@@ -53,7 +57,7 @@ def multiplier_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
     series = s.series
     add_legend(fig, [(f"planar orbit: in-plane block ({', '.join(series.in_plane)})", [planar]),
                   (f"planar orbit: nonplanar block ({', '.join(series.radial)})", [nonplanar]),
-                  ("swirl orbit", [swirl]), ("special points", [points])], click_policy="hide")
+                  ("swirl orbit", [swirl]), ("special points", [points])], below=True, click_policy="hide")
     return fig
 
 
@@ -79,7 +83,7 @@ def track_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
             (f"{name} down", f"@{name}_down{{0.00000}} (@motion_down)")]))
     points = add_glyph(fig, s.points_source, special_points(s.series.radius_columns[0]))
     fig.add_tools(points_hover(points))
-    add_legend(fig, [*items, ("special points", [points])], location="top_left", click_policy="hide")
+    add_legend(fig, [*items, ("special points", [points])], below=True, click_policy="hide")
     return fig
 
 
@@ -116,10 +120,10 @@ def set_figure(session: AppSession, x_range, style: AxisStyle) -> figure:
     fig.add_tools(HoverTool(renderers=[shading], tooltips=[("planar response", "@cls the model's range"),
                                                            ("wall wave", "@wall{0.00} a")]))
     add_legend(fig, [("planar response unstable: swirling", [region]),
-                  ("model range: marginal (light grey), outside (dark grey)", [shading]),
-                  ("boundary (interval ends)", [ends]),
-                  ("E_min", [minimum]), ("linear frequencies ν1, ν_a, ν_b", [linear]),
-                  ("current point (click to move)", [current])], location="top_left", click_policy="hide")
+                     ("model range: marginal / outside (greys)", [shading]),
+                     ("boundary (interval ends)", [ends]),
+                     ("E_min", [minimum]), ("linear frequencies ν1, ν_a, ν_b", [linear]),
+                     ("current point (click to move)", [current])], below=True, click_policy="hide")
     return fig
 
 
@@ -146,14 +150,15 @@ def bifurcation_view(session: AppSession) -> pn.Column:
     plane = set_figure(session, x_range, style)
     pick_on_tap(state, plane, with_amplitude=True)
     run, stop = run_buttons(s.compute, s.cancel, s.param.busy)
-    inputs = pn.Row(*(setting_input(settings, n) for n in (*SWEEP_FIELDS[:2], *SET_FIELDS)),
-                    pn.widgets.Checkbox.from_param(settings.param.auto, margin=(30, 10, 0, 10)),
-                    sizing_mode="stretch_width")
+    inputs = pn.FlexBox(*(setting_input(settings, n) for n in (*SWEEP_FIELDS[:2], *SET_FIELDS)),
+                        pn.widgets.Checkbox.from_param(settings.param.auto, width=CHECKBOX_WIDTH, margin=(30, 10, 0, 10)),
+                        sizing_mode="stretch_width")
     progress = pn.Column(*(pn.Row(pn.pane.Markdown(label, width=150, margin=(8, 10, 0, 10),
                                                    styles={"font-size": "0.85em"}), job_progress(job, width=160))
                            for label, job in (("Multipliers, points", s.diagram), ("Bifurcation set", s.set),
                                               ("Track sweep", s.track))), margin=0)
-    status = pn.pane.Markdown(s.param.status, sizing_mode="stretch_width", margin=(0, 10), styles={"font-size": "0.85em"})
+    status = pn.pane.Markdown(s.param.status, sizing_mode="stretch_width", min_width=STATUS_MIN_WIDTH, margin=(0, 10),
+                              styles={"font-size": "0.85em"})
     summary = pn.pane.Markdown(s.param.summary, sizing_mode="stretch_width", margin=(0, 10),
                                styles={"font-size": "0.9em"})
     notes = pn.Card(pn.pane.Markdown(pn.bind(lambda items: "\n".join(f"- {n}" for n in items), s.param.notes),
@@ -161,23 +166,28 @@ def bifurcation_view(session: AppSession) -> pn.Column:
                     title="Notes from the analyses", collapsed=True, sizing_mode="stretch_width",
                     visible=s.param.notes.rx.bool(), margin=(0, 10))
 
-    def caption(text):
-        return pn.pane.Markdown(text, margin=(5, 10, 0, 10), styles={"font-size": "0.9em"})
+    def caption(text, export, filename):
+        return pn.FlexBox(pn.pane.Markdown(text, margin=(5, 10, 0, 10), styles={"font-size": "0.9em"},
+                                           sizing_mode="stretch_width", min_width=STATUS_MIN_WIDTH),
+                          csv_button(export, filename, width=130), flex_wrap="nowrap", sizing_mode="stretch_width")
 
     return pn.Column(
         inputs,
-        pn.Row(run, stop, progress, status, sizing_mode="stretch_width"),
+        pn.FlexBox(pn.Row(run, stop, progress), status, sizing_mode="stretch_width"),
         *messages(s),
         summary,
         notes,
         caption("**Floquet multipliers** of the planar periodic response: it is stable while both blocks stay "
-                "below 1; the nonplanar block crossing 1 is the synchronous Hopf (pitchfork) point."),
+                "below 1; the nonplanar block crossing 1 is the synchronous Hopf (pitchfork) point.",
+                lambda: multipliers_csv(s.diagram.result), "slosh_multipliers.csv"),
         multipliers,
         caption("**Bifurcation track** (Fig. 9): mean polar radii of the nonplanar modes (r2, r5 of the paper's q2, q5) "
-                "in the swirling motion against ν_x, from continuation (lines) and from the up/down sweep (markers)."),
+                "in the swirling motion against ν_x, from continuation (lines) and from the up/down sweep (markers).",
+                lambda: track_csv(s.diagram.result, s.track.result, s.series), "slosh_track.csv"),
         track,
         caption("**Bifurcation set** (Fig. 10): where the planar response is unstable and the liquid swirls, "
-                "for E_ex from the range above; the star is the current (ν_x, E_ex)."),
+                "for E_ex from the range above; the star is the current (ν_x, E_ex).",
+                lambda: set_csv(s.set.result), "slosh_set.csv"),
         pn.pane.Bokeh(plane, sizing_mode="stretch_width"),
         sizing_mode="stretch_width",
     )

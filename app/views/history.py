@@ -8,6 +8,7 @@ from bokeh.models import ColumnDataSource, DataRange1d, GlyphRenderer, GridPlot,
 from bokeh.plotting import figure
 
 from ..data import coordinates_of
+from ..labels import LABELS
 from .plotting import AxisStyle, color, line_figure
 
 HISTORIES_HEIGHT = 805
@@ -52,7 +53,7 @@ def time_histories(source: ColumnDataSource, placeholder: ColumnDataSource | Non
         last = name == columns[-1]
         fig = line_figure(source, "t", name, color(name), x_range=t_range, style=style,
                           sizing_mode="stretch_width", height=height + (AXIS_HEIGHT if last else 0),
-                          x_label="t", x_axis=last)
+                          x_label=LABELS.axis("t"), x_axis=last)
         figures.append(hold_ranges(fig, placeholder))
     return gridplot([[f] for f in figures], sizing_mode="stretch_width", toolbar_location="above",
                     toolbar_options={"logo": None})  # said once: a figure without one made Bokeh warn of competing logos

@@ -6,6 +6,7 @@ from __future__ import annotations
 from bokeh.layouts import gridplot
 from bokeh.models import ColumnDataSource, GridPlot
 
+from ..labels import LABELS
 from .history import hold_ranges
 from .plotting import AxisStyle, color, line_figure
 
@@ -25,6 +26,6 @@ def phase_portraits(source: ColumnDataSource, coordinates, placeholder: ColumnDa
     style = AxisStyle()
     pairs = phase_pairs(coordinates)
     height = PORTRAIT_HEIGHTS[0] if len(pairs) <= 2 else PORTRAIT_HEIGHTS[1]
-    figures = [hold_ranges(line_figure(source, q, v, color(q), width=PORTRAIT_WIDTH, height=height, x_label=q,
-                                       style=style), placeholder) for q, v in pairs]
+    figures = [hold_ranges(line_figure(source, q, v, color(q), width=PORTRAIT_WIDTH, height=height,
+                                       x_label=LABELS.axis(q), style=style), placeholder) for q, v in pairs]
     return gridplot([[f] for f in figures], toolbar_location="above", toolbar_options={"logo": None})
