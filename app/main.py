@@ -9,6 +9,7 @@ from .session import AppSession
 from .views.bifurcation import bifurcation_view
 from .views.controls import controls
 from .views.model import model_view
+from .views.page_hooks import install_page_hooks
 from .views.presentation import BODY_CLASS, PRESENT_CSS, Presentation, asked_in_url, present_toggle
 from .views.response import response_view
 from .views.simulation import simulation_view
@@ -79,5 +80,6 @@ if pn.state.served:
     _session = AppSession()
     _session.connect()
     pn.state.onload(_session.start)
+    install_page_hooks(pn.state.curdoc)
     with pn.state.curdoc.models.freeze():  # one walk over the page's models instead of one per added root
         build_page(_session, present=asked_in_url(pn.state.session_args)).servable(title=TITLE)

@@ -9,6 +9,7 @@ from ..session import AppSession
 from .export import csv_button
 from .history import time_histories
 from .lesson import lesson_note
+from .page_hooks import pause_when_hidden
 from .phase import PORTRAIT_WIDTH, phase_portraits
 from .tank import tank_view
 
@@ -44,7 +45,7 @@ def transport(session: AppSession) -> pn.Row:
     reset.on_click(lambda _event: session.restart_live())
     speed = pn.widgets.FloatSlider.from_param(session.state.param.speed, step=1.0, width=220)
     live = pn.bind(lambda mode: mode == "run live", session.state.param.mode)
-    return pn.Row(play, reset, speed, visible=live)
+    return pn.Row(play, reset, speed, pause_when_hidden(session), visible=live)
 
 
 def status(session: AppSession) -> pn.Column:
@@ -67,7 +68,8 @@ def phase_column(session: AppSession) -> pn.Column:
     portraits = pn.pane.Bokeh()
 
     def draw(*_events):
-        portraits.object = phase_portraits(session.source, session.portraits) if session.portraits else None
+        chosen = session.portraits
+        portraits.object = phase_portraits(session.source, chosen, session.placeholder) if chosen else None
 
     draw()
     session.param.watch(draw, ["portraits", "coordinates"])
@@ -79,7 +81,7 @@ def flexible_histories(session: AppSession) -> GridPlot:
     """Return the time histories of the session's source as an item of the view's flex box: as wide as the tab
     leaves them beside the portraits, and at least :data:`HISTORIES_MIN_WIDTH` (their grid is the box's item, the
     pane around it lays nothing out)."""
-    grid = time_histories(session.source)
+    grid = time_histories(session.source, session.placeholder)
     grid.styles = {"flex": f"1 1 {HISTORIES_MIN_WIDTH}px", "min-width": f"{HISTORIES_MIN_WIDTH}px"}
     return grid
 
