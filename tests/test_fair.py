@@ -155,17 +155,19 @@ def test_a_queued_job_says_how_many_wait_ahead_of_it(pool):
 LANES_PROBE = """
 import os, threading
 import numpy as np
+import slosh_core.engine as engine
 from app.fair import FairPool
 from slosh_core import preset
-from slosh_core.engine import LANE_THREADS, coefficient_matrix, integrate_lanes
 p = preset("A")
 y = np.zeros((4, 12))
-nice = lambda: os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
-integrate_lanes(p, y, 0.0, 2, 0.1, coefficients=coefficient_matrix([p] * 4))  # lane threads made at normal priority
-before = sorted(set(LANE_THREADS.map(lambda _: nice(), range(8))))
+ran = []  # the priority of each lane thread as it starts a chunk, after its adjustment
+lower = engine._lower_to
+engine._lower_to = lambda nice: (lower(nice), ran.append(engine._priority()))
+engine.integrate_lanes(p, y, 0.0, 2, 0.1, coefficients=engine.coefficient_matrix([p] * 4))  # at normal priority
+first, ran[:] = list(ran), []
 pool = FairPool(workers=1, per_session=1, nice=3)
-pool.share().submit(integrate_lanes, p, y, 0.0, 2, 0.1, coefficients=coefficient_matrix([p] * 4)).result(30)
-print(repr((before, sorted(set(LANE_THREADS.map(lambda _: nice(), range(8)))), os.getpriority(os.PRIO_PROCESS, 0))))
+pool.share().submit(engine.integrate_lanes, p, y, 0.0, 2, 0.1, coefficients=engine.coefficient_matrix([p] * 4)).result(30)
+print(repr((first, ran, os.getpriority(os.PRIO_PROCESS, 0))))
 """
 
 
@@ -178,5 +180,5 @@ def test_batched_lanes_never_run_above_the_priority_of_their_caller():
     import sys
 
     out = subprocess.run([sys.executable, "-c", LANES_PROBE], capture_output=True, text=True, check=True, timeout=120)
-    before, after, base = ast.literal_eval(out.stdout.strip().splitlines()[-1])
-    assert before == [base] and after == [min(19, base + 3)]
+    first, low, base = ast.literal_eval(out.stdout.strip().splitlines()[-1])
+    assert first == [base, base] and low == [min(19, base + 3)] * 2  # two chunks each, in the lane threads
