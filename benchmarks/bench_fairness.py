@@ -43,25 +43,36 @@ from slosh_core import preset
 from slosh_core.engine import coefficient_matrix, integrate_lanes
 
 JOBS, LANES, ROUND = {jobs}, {lanes}, 500
-STOP = threading.Event()
+# Panel runs this script once per session: what the sessions share lives in pn.state.cache
+SHARED = pn.state.cache.setdefault("hog", {{"stop": threading.Event(), "rounds": []}})
+STOP, ROUNDS = SHARED["stop"], SHARED["rounds"]  # ROUNDS: one entry per round of ROUND lanes × 2500 steps
 _plain = ThreadPoolExecutor(2, thread_name_prefix="plain")
 
 
 def heavy(seconds):
     p = preset("A", E_ex=0.002)
     rows = coefficient_matrix([p] * ROUND)
-    y = np.zeros((ROUND, 2 * 5)); y[:, 2] = 0.01
+    y = np.zeros((ROUND, 12)); y[:, 2] = 0.01  # X and five modes, with their rates
     end = __import__("time").monotonic() + seconds
     while not STOP.is_set() and __import__("time").monotonic() < end:
         for _ in range(LANES // ROUND):
             integrate_lanes(p, y.copy(), 0.0, 2500, 0.1, coefficients=rows)
+            ROUNDS.append(1)
             if STOP.is_set():
                 break
 
 
+def check():  # a hog that fails at once would measure nothing: fail loudly instead
+    p = preset("A", E_ex=0.002)
+    integrate_lanes(p, np.zeros((2, 12)), 0.0, 10, 0.1, coefficients=coefficient_matrix([p] * 2))
+
+
+check()
 pool = pn.state.session_args.get("pool", [b"fair"])[0].decode()
 if pool == "stop":
     STOP.set()
+    print(f"hog: {{len(ROUNDS)}} rounds of {{ROUND}} lanes x 2500 steps", flush=True)
+    ROUNDS.clear()
 else:
     STOP.clear()
     submit = analysis_pool().share().submit if pool == "fair" else _plain.submit
@@ -97,8 +108,12 @@ def main(argv=None) -> int:
                 page.wait_for_timeout(3000)  # the hog's jobs are running
                 start = time.perf_counter()
                 medians[pool] = statistics.median(slider_latency(page, args.presses))
+                elapsed = time.perf_counter() - start
+                load = os.getloadavg()[0]
                 hog.goto(server.url("/hog?pool=stop"))
-                print(f"  ({pool}: {args.presses} presses in {time.perf_counter() - start:.0f} s)")
+                print(f"  ({pool}: {args.presses} presses in {elapsed:.0f} s, load average {load:.1f}; "
+                      f"{server.log(tail=5).count('hog:')} hog report(s) in the log: "
+                      f"{[l for l in server.log(tail=20).splitlines() if 'hog:' in l][-1:]})")
                 hog.close()
                 page.wait_for_timeout(4000)  # the hog's rounds stop
             browser.close()

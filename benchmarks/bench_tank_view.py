@@ -212,6 +212,7 @@ def live_rate(page, seconds: float) -> dict:
     figure (``repaints``, by name), the browser's animation frames (``ticks``: below 60 the main thread is busy),
     and the milliseconds per frame drawn spent forming it (``draw_ms``) and painting each figure (``paint_ms``)."""
     page.get_by_text("run live").click()
+    page.get_by_role("button", name="▶ Play").click()  # a live run starts on Play
     page.wait_for_function(f"() => ({STATE}).play != null && ({STATE}).play.rate > 0", timeout=30_000)
     page.wait_for_timeout(2000)
     page.evaluate(COUNT_REPAINTS, list(FIGURES))
