@@ -116,11 +116,13 @@ def main(argv=None) -> int:
                       f"{[l for l in server.log(tail=20).splitlines() if 'hog:' in l][-1:]})")
                 hog.close()
                 page.wait_for_timeout(4000)  # the hog's rounds stop
+            medians["idle after"] = statistics.median(slider_latency(page, args.presses))
             browser.close()
     finally:
         server.stop()
-    idle = medians["idle"]
-    print(f"slider-to-plot median, idle: {1e3 * idle:.0f} ms")
+    idle = 0.5 * (medians["idle"] + medians["idle after"])
+    print(f"slider-to-plot median, idle: {1e3 * medians['idle']:.0f} ms before the hog, "
+          f"{1e3 * medians['idle after']:.0f} ms after it; their mean {1e3 * idle:.0f} ms is the idle figure")
     for pool, label in (("fair", "fair pool (low priority, shared fairly)"), ("plain", "plain pool (the old one)")):
         ratio = medians[pool] / idle
         print(f"  with {args.jobs} heavy jobs of another session in the {label}: {1e3 * medians[pool]:.0f} ms = "
