@@ -5,11 +5,12 @@ Chromium.
 
 "Warm" means what a classroom server is after its first visitor: ``panel serve app`` on 127.0.0.1 has served one
 page (the Simulation tab), so the kernels are loaded, and its prewarm (app.prewarm) has computed the presets'
-opening analyses; the results cache is a fresh folder. The third page (System B with the large damper) is not
-prewarmed: every analysis of its tab is computed. For each preset a new page opens on the
-Simulation tab with that preset in its URL, then the Bifurcation tab is clicked, and the time is taken until its
-status says each analysis is done: the periodic response and special points, the bifurcation set, the track
-sweep, and the validity shading of the plane (computed last). Target (issue 14): the view in ≤ 3 s.
+opening analyses; the results cache is a fresh folder. The third page asks for System B with the large damper in
+its link (the status lines printed say whether its analyses were computed or found on the server). For each preset
+a new page opens on the Simulation tab with that preset in its URL, then the Bifurcation tab is clicked, and the
+time is taken until its status says each analysis is done: the periodic response and special points, the
+bifurcation set, the track sweep, and the validity shading of the plane (computed last).
+Target (issue 14): the view in ≤ 3 s.
 """
 
 from __future__ import annotations
@@ -70,7 +71,7 @@ def main() -> None:
                 warm = open_page(browser, server.url("/app"))
                 warm.wait_for_timeout(20_000)  # the warm-up loads the kernels, the prewarm computes its pages
                 warm.close()
-                for preset, query in (("A", "preset=A"), ("B", "preset=B"), ("B, ζ_x 0.15 (not prewarmed)",
+                for preset, query in (("A", "preset=A"), ("B", "preset=B"), ("B with ζ_x = 0.15 in the link",
                                                                               "preset=B&zeta_x=0.15")):
                     print(f"preset {preset}:")
                     times = first_view(browser, server.url("/app") + f"?{query}")
