@@ -24,27 +24,20 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+from bench_tank_view import CHROMIUM_ARGS, open_page  # noqa: E402
 
 from tests.servers import serve  # noqa: E402
 
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 DONE = {name: re.compile(f"^{what}: (computed|from the cache)") for name, what in (
     ("special points", "Periodic response, multipliers, special points"), ("set", "Bifurcation set"),
     ("track sweep", "Sweep for the track"), ("shading", "Model validity over the plane"))}
 
 
-def open_page(browser, url: str):
-    """Return a new 1400 × 900 page on ``url`` once BokehJS reports the document idle."""
-    page = browser.new_page(viewport={"width": 1400, "height": 900})
-    with page.expect_console_message(lambda m: "document idle" in m.text, timeout=120_000):
-        page.goto(url)
-    return page
-
-
 def first_view(browser, url: str) -> dict[str, float]:
     """Return the seconds from the click on the Bifurcation tab until each analysis says it is done."""
-    page = open_page(browser, url)
+    page, _ = open_page(browser, url)
     start = time.perf_counter()
     page.locator(".bk-tab", has_text="Bifurcation").click()
     times = {}
@@ -68,7 +61,7 @@ def main() -> None:
             with sync_playwright() as p:
                 browser = p.chromium.launch(executable_path=os.environ.get("SLOSH_CHROMIUM", "/usr/bin/chromium"),
                                             args=CHROMIUM_ARGS)
-                warm = open_page(browser, server.url("/app"))
+                warm, _ = open_page(browser, server.url("/app"))
                 warm.wait_for_timeout(20_000)  # the warm-up loads the kernels, the prewarm computes its pages
                 warm.close()
                 for preset, query in (("A", "preset=A"), ("B", "preset=B"), ("B with ζ_x = 0.15 in the link",

@@ -52,6 +52,7 @@ from app.surface_data import chunk_measures, run_report  # noqa: E402
 from app.testing import ImmediateExecutor, ManualClock, reset_panel_state  # noqa: E402
 from app.views.tank import TankView  # noqa: E402
 from slosh_core import build_model  # noqa: E402
+from slosh_core.bench import median_time  # noqa: E402
 from slosh_core.surface import PolarGrid, free_surface  # noqa: E402
 
 NO_TANK_APP = f"""# written by benchmarks/bench_tank_view.py: the dashboard without the tank view
@@ -70,16 +71,6 @@ class NoTank:
     def __init__(self, session):
         self.panel = pn.layout.Spacer(width=0)
         self.validity = pn.pane.Markdown("")
-
-
-def timed(fn, repeat: int) -> float:
-    """Return the median seconds of ``repeat`` calls of ``fn``."""
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def patch_message(doc: Document, change) -> int:
@@ -114,12 +105,12 @@ def server_side(repeat: int) -> None:
         eta = free_surface(model, result.P[rng.integers(len(result.t))], grid)
         patch_message(doc, lambda: source.data.update(eta=[eta]))
 
-    print(f"frame, server-drawn: free_surface 24 × 96 + its PATCH-DOC: {1e3 * timed(frame, repeat):.2f} ms "
+    print(f"frame, server-drawn: free_surface 24 × 96 + its PATCH-DOC: {1e3 * median_time(frame, repeat):.2f} ms "
           "[target ≤ 20 ms; the view sends no frames]")
     print(f"report of a recompute run (t_end = {state.t_end}, worker thread): "
-          f"{1e3 * timed(lambda: run_report(result, grid), 5):.1f} ms")
+          f"{1e3 * median_time(lambda: run_report(result, grid), 5):.1f} ms")
     piece = result.P[:21]
-    per_piece = timed(lambda: chunk_measures(model, piece, grid), repeat)
+    per_piece = median_time(lambda: chunk_measures(model, piece, grid), repeat)
     print(f"live piece (20 steps) added to the window's maxima: {1e3 * per_piece:.2f} ms")
     session = AppSession(executor=ImmediateExecutor(), dispatch=run_inline, clock=ManualClock())
     view = TankView(session)
@@ -128,7 +119,7 @@ def server_side(repeat: int) -> None:
     for model_ in (view.basis, view.settings, view.image, view.mapper):
         doc.add_root(model_)
     size = patch_message(doc, lambda: session.tank.param.trigger("basis"))
-    per_run = timed(lambda: patch_message(doc, lambda: session.tank.param.trigger("report")), repeat)
+    per_run = median_time(lambda: patch_message(doc, lambda: session.tank.param.trigger("report")), repeat)
     print(f"tank view's update per run (settings, colour scale, texts; sent): {1e3 * per_run:.2f} ms; the mode shapes "
           f"({size / 1024:.0f} kB) are sent once per grid or model")
     session.close()

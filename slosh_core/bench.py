@@ -48,7 +48,8 @@ TARGETS = {
 }
 
 
-def _median_time(fn, repeats: int) -> float:
+def median_time(fn, repeats: int) -> float:
+    """Return the median wall-clock seconds of ``repeats`` calls of ``fn()`` (the benchmarks' one timer)."""
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -84,7 +85,7 @@ def bench_rk4(lane_counts=(8, 64, 512), lane_steps: float = 2e6, repeats: int = 
     integrate_lanes(p, _y0(6, 1), 0.0, 10, 0.1, coefficients=rows, threads=1)
     n_one = 25_000
     runs = max(3, int(lane_steps / n_one))
-    one = _median_time(lambda: integrate_lanes(p, _y0(6, 1), 0.0, n_one, 0.1, coefficients=rows, threads=1), runs)
+    one = median_time(lambda: integrate_lanes(p, _y0(6, 1), 0.0, n_one, 0.1, coefficients=rows, threads=1), runs)
     cpu = []
     for _ in range(runs):  # CPU time of this thread: the kernel's speed even when other work shares the cores
         c0 = time.thread_time()
@@ -118,7 +119,7 @@ def bench_history(n_steps: int = 10_000, repeats: int = 7) -> dict:
     p = _system_a()
     init = {"q2": 0.01, "q5": 0.001}
     simulate(p, t_end=1.0, dt=0.1, initial=init)
-    t = _median_time(lambda: simulate(p, t_end=n_steps * 0.1, dt=0.1, initial=init), repeats)
+    t = median_time(lambda: simulate(p, t_end=n_steps * 0.1, dt=0.1, initial=init), repeats)
     return {"history_10k_ms": 1e3 * t * 10_000 / n_steps}
 
 
@@ -151,7 +152,7 @@ def bench_solve_ivp(t_end: float = 250.0, repeats: int = 3) -> dict:
         holder["y"] = integrate_lanes(p, _y0(6, 1), 0.0, n_steps, 0.1, coefficients=rows, threads=1).y[0]
 
     rk4()
-    t_rk4 = _median_time(rk4, 5 * repeats)
+    t_rk4 = median_time(rk4, 5 * repeats)
     wall, _, nfev = _solve_ivp(p, t_end, 1e-8, 1e-10)
     walls = [wall] + [_solve_ivp(p, t_end, 1e-8, 1e-10)[0] for _ in range(repeats - 1)]
     t_ivp = statistics.median(walls)
@@ -181,7 +182,7 @@ def bench_python(n_steps: int = 2000, one_lane_steps_per_s: float | None = None)
     p = _system_a()
     init = {"q2": 0.01, "q5": 0.001}
     simulate(p, t_end=1.0, dt=0.1, initial=init, engine="numpy")
-    t = _median_time(lambda: simulate(p, t_end=n_steps * 0.1, dt=0.1, initial=init, engine="numpy",
+    t = median_time(lambda: simulate(p, t_end=n_steps * 0.1, dt=0.1, initial=init, engine="numpy",
                                       record_every=n_steps), 1)
     python = n_steps / t
     if one_lane_steps_per_s is None:

@@ -13,6 +13,7 @@ import threading
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -79,20 +80,30 @@ class LaneResult:
 
 def stiffest_rate(model: Model) -> tuple[float, str]:
     """Return the largest ``|λ|`` (per nondimensional time) of the linearized system ``M0 P̈ + C Ṗ + K P = 0``
-    and the coordinate that moves most in that eigenvector (the baffle's amplitude-dependent damping left out)."""
-    n = model.ndof
-    m_inv = np.linalg.inv(np.asarray(model.M0))
+    and the coordinate that moves most in that eigenvector (the baffle's amplitude-dependent damping left out).
+
+    Computed once per linear system (:func:`_stiffest`): a slider or a live tick changes the forcing, not
+    ``M0``, ``K`` or the damping, and every run checks its step."""
+    return _stiffest(np.asarray(model.M0).tobytes(), np.asarray(model.K).tobytes(),
+                     np.asarray(model.damping, dtype=float).tobytes(), tuple(model.dof_names))
+
+
+@lru_cache(maxsize=64)
+def _stiffest(m0: bytes, k: bytes, damping: bytes, dof_names: tuple[str, ...]) -> tuple[float, str]:
+    n = len(dof_names)
+    m_inv = np.linalg.inv(np.frombuffer(m0).reshape(n, n))
     a = np.block([[np.zeros((n, n)), np.eye(n)],
-                  [-m_inv @ np.asarray(model.K), -m_inv @ np.diag(np.asarray(model.damping))]])
+                  [-m_inv @ np.frombuffer(k).reshape(n, n), -m_inv @ np.diag(np.frombuffer(damping))]])
     values, vectors = np.linalg.eig(a)
-    k = int(np.argmax(np.abs(values)))
-    return float(abs(values[k])), model.dof_names[int(np.argmax(np.abs(vectors[:n, k])))]
+    i = int(np.argmax(np.abs(values)))
+    return float(abs(values[i])), dof_names[int(np.argmax(np.abs(vectors[:n, i])))]
 
 
-def check_step(params: SystemParams, dt: float, name: str = "dt") -> None:
+def check_step(params: SystemParams, dt: float, name: str = "dt", model: Model | None = None) -> None:
     """Raise ``ValueError`` unless the RK4 step ``dt`` is stable for ``params``' stiffest linear mode with the
-    margin: ``stiffest_rate · dt <= STEP_MARGIN · RK4_STABILITY_LIMIT``. ``name`` is the step's name in the message."""
-    rate, coordinate = stiffest_rate(build_model(params))
+    margin: ``stiffest_rate · dt <= STEP_MARGIN · RK4_STABILITY_LIMIT``. ``name`` is the step's name in the message;
+    ``model``: ``params``' model if the caller has it already (else it is built)."""
+    rate, coordinate = stiffest_rate(build_model(params) if model is None else model)
     limit = STEP_MARGIN * RK4_STABILITY_LIMIT / rate
     if not dt <= limit:
         raise ValueError(f"{name} = {dt!r} is not allowed: RK4 is stable for |λ dt| <= {RK4_STABILITY_LIMIT} and the "

@@ -350,7 +350,7 @@ def simulate(
     entry = METHODS[method]
     span = t_end - t_start
     if entry.fixed_step:
-        check_step(params, dt)
+        check_step(params, dt, model=model)
         if abs(span / dt - round(span / dt)) > 1e-9 * span / dt:
             raise ValueError(f"dt = {dt!r} does not divide t_end - t_start = {span!r} into whole steps")
     used = engine if engine in entry.engines else "numpy"

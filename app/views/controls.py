@@ -19,7 +19,7 @@ from slosh_core.params import MODE_SETS
 from ..coordinates import mode_coordinates, mode_set_label
 from ..help import help_text
 from ..labels import is_planar
-from ..state import ALL_INITIAL_FIELDS, ALL_ZETA_FIELDS, AppState, initial_fields, largest_below, zeta_fields
+from ..state import ALL_INITIAL_FIELDS, ALL_ZETA_FIELDS, AppState, initial_fields, zeta_fields
 
 SLIDER_FIELDS = ("nu_x", "E_ex", "zeta_x", "baffle_w", "baffle_D")
 SLIDER_STEPS = {name: AppState.param[name].step for name in SLIDER_FIELDS}
@@ -72,15 +72,14 @@ def with_help(state: AppState, name: str, control: pn.viewable.Viewable) -> pn.R
     return pn.Row(control, help_icon(state, name), sizing_mode="stretch_width", margin=0)
 
 
-def _follow_tank(state: AppState, width: pn.widgets.FloatSlider, depth: pn.widgets.FloatSlider) -> None:
-    """Keep the baffle sliders within what the model admits for the tank, and usable only with the baffle on."""
+def _usable_with_baffle(state: AppState, width: pn.widgets.FloatSlider, depth: pn.widgets.FloatSlider) -> None:
+    """Make the baffle sliders usable only with the baffle on. (Their ends follow the tank by themselves: they are
+    the state's bounds, which :meth:`app.state.AppState.follow_tank` keeps to what the model admits.)"""
     def update(*_events):
-        width.end = largest_below(state.d / 2, width.step)
-        depth.end = state.h
         width.disabled = depth.disabled = not state.baffle
 
     update()
-    state.param.watch(update, ["d", "h", "baffle"])
+    state.param.watch(update, "baffle")
 
 
 def deferred_card(build: Callable[[], list], **card_options) -> pn.Card:
@@ -161,7 +160,7 @@ def advanced(state: AppState) -> pn.Card:
 def controls(state: AppState) -> pn.Column:
     """Return the sidebar's widgets, all linked to ``state``."""
     width, depth = (slider(state, name, sizing_mode="stretch_width") for name in ("baffle_w", "baffle_D"))
-    _follow_tank(state, width, depth)
+    _usable_with_baffle(state, width, depth)
     return pn.Column(
         select(state, "preset", sizing_mode="stretch_width"),
         with_help(state, "nu_x", slider(state, "nu_x", format="0.0000", sizing_mode="stretch_width")),
